@@ -1,0 +1,4 @@
+fn main() {
+    eprintln!("pum-mock: under construction");
+    std::process::exit(2);
+}

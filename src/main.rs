@@ -1,0 +1,4 @@
+fn main() {
+    eprintln!("pum-bridge: under construction");
+    std::process::exit(2);
+}
