@@ -1,5 +1,7 @@
 //! The emulated C-867 box, M-663 stage and sensor nodes.
 //!
+//! - [`stage`]: the plant as the box's output stage drives it, each drive value taking effect at
+//!   its own instant (lockstep delay, UART arrival); shared with the offline simulation.
 //! - [`plant`]: the stage physics (slider, stick–slip friction, Bouc-Wen hysteresis, heat,
 //!   encoder, membrane), plain numbers, no I/O, no clocks; used by the emulated box and directly
 //!   by the bridge's offline simulation.
@@ -15,3 +17,4 @@
 //! ```
 
 pub mod plant;
+pub mod stage;
