@@ -1,2 +1,5 @@
 //! pum-bridge: the host side of a hardware-in-the-loop motion bridge for a PI M-663 piezoelectric
 //! ultrasonic motor stage on a PI C-867 controller box.
+
+pub mod control;
+pub mod reference;
