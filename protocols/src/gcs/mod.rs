@@ -4,6 +4,7 @@
 //! |---|---|---|
 //! | command | [`Command::encode`], [`encode_smo`] | [`CommandSplitter`] → [`Command::parse`] |
 //! | answer | [`AnswerAssembler`] → [`answer`] parsers | [`reply`] encoders |
+//! | drive value | [`drive::smo_from_volts`] | [`drive::volts_from_smo`] |
 //!
 //! Framing facts (see `shared/reference/gcs-c867.md`): LF ends a command, never CR; the
 //! single-byte commands have no LF; multi-line answers continue with SPACE LF; text is cp1252.
@@ -14,6 +15,7 @@ mod axis;
 mod command;
 mod command_splitter;
 pub mod data_recorder;
+pub mod drive;
 mod error;
 pub mod error_code;
 pub mod help;
