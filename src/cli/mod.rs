@@ -1,0 +1,43 @@
+//! The command line: one file per subcommand, each with its clap arguments and a `run`.
+//!
+//! Exit status: 0 when the job did what was asked, 1 when it ran but the outcome is a failure
+//! (an aborted run, a device that does not answer), 2 for bad input (arguments, files).
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+/// What a subcommand returns when it cannot do its job: the message says what is wrong.
+pub type CliResult = Result<ExitCode, Box<dyn std::error::Error + Send + Sync>>;
+
+/// pum-bridge: precision motion of a PI M-663 piezo ultrasonic motor on a C-867, CAN sensors,
+/// ITSMAIBC at 1 kHz, force-triggered surgery; with a mock of the whole rig.
+#[derive(Debug, Parser)]
+#[command(name = "pum-bridge", version, about, long_about = None)]
+pub struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {}
+
+/// Runs one subcommand (one match arm per subcommand module).
+fn run(command: Command) -> CliResult {
+    match command {}
+}
+
+/// Parses the arguments, runs the subcommand, and turns an error into a message and status 2.
+pub fn main() -> ExitCode {
+    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("info"))
+        .format_timestamp_millis()
+        .init();
+    let cli = Cli::parse();
+    match run(cli.command) {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("pum-bridge: {e}");
+            ExitCode::from(2)
+        }
+    }
+}
