@@ -1,5 +1,10 @@
 //! pum-bridge: the host side of a hardware-in-the-loop motion bridge for a PI M-663 piezoelectric
 //! ultrasonic motor stage on a PI C-867 controller box.
 
+pub mod cli;
 pub mod control;
+pub mod paper;
 pub mod reference;
+pub mod report;
+pub mod sim;
+pub mod runtime;

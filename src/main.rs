@@ -1,4 +1,3 @@
-fn main() {
-    eprintln!("pum-bridge: under construction");
-    std::process::exit(2);
+fn main() -> std::process::ExitCode {
+    pum_bridge::cli::main()
 }

@@ -7,6 +7,8 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+pub mod paper;
+
 /// What a subcommand returns when it cannot do its job: the message says what is wrong.
 pub type CliResult = Result<ExitCode, Box<dyn std::error::Error + Send + Sync>>;
 
@@ -20,11 +22,16 @@ pub struct Cli {
 }
 
 #[derive(Debug, Subcommand)]
-enum Command {}
+enum Command {
+    /// The paper's experiments in simulation: Tables 2 and 3, convergence, triangle bound.
+    Paper(paper::PaperArgs),
+}
 
 /// Runs one subcommand (one match arm per subcommand module).
 fn run(command: Command) -> CliResult {
-    match command {}
+    match command {
+        Command::Paper(args) => paper::run(args),
+    }
 }
 
 /// Parses the arguments, runs the subcommand, and turns an error into a message and status 2.

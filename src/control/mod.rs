@@ -34,6 +34,7 @@
 //! ```
 
 pub mod aibc_eso;
+pub mod closed_loop;
 pub mod delay;
 pub mod eso;
 pub mod gains;
@@ -46,6 +47,7 @@ use std::fmt;
 use std::str::FromStr;
 
 pub use aibc_eso::{AibcEso, AibcEsoGains, AibcEsoState};
+pub use closed_loop::{ClosedLoop, ClosedLoopError, CycleOutput};
 pub use delay::{CommittedInputs, DelaySamples, MAX_DELAY_SAMPLES};
 pub use eso::{Eso, EsoOptions, EsoState};
 pub use gains::GainSet;

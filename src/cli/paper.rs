@@ -1,0 +1,110 @@
+//! `pum-bridge paper`: the paper's experiments (Tables 2 and 3, the convergence test, the causal
+//! triangle bound) in simulation, in-process on the m663 plant at 1 kHz.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Instant;
+
+use clap::Args;
+
+use super::CliResult;
+use crate::control::{DelaySamples, GainSet};
+use crate::paper::{self, PaperError, PaperOptions, json, plots, table};
+use crate::sim::Compensation;
+
+/// Arguments of `pum-bridge paper`.
+#[derive(Debug, Args)]
+#[command(allow_negative_numbers = true)]
+pub struct PaperArgs {
+    /// Gain set: `paper` (Table 1 as printed) or `stable` (AIBC + ESO k1 = 700; PIDSMC + ESO
+    /// D_c = 0, I_c = 40).
+    #[arg(long, default_value = "paper", value_parser = parse_gains)]
+    gains: GainSet,
+    /// Samples between sampling y_k and the plant applying u_k (0 ≤ d ≤ 8, fractions allowed).
+    #[arg(long, default_value = "0", value_name = "SAMPLES", value_parser = parse_delay)]
+    delay: DelaySamples,
+    /// What the laws are told about the delay: `auto` (exactly the simulated delay), `off`, or a
+    /// number of samples.
+    #[arg(long, default_value = "auto", value_name = "auto|off|SAMPLES", value_parser = parse_compensation)]
+    compensate: Compensation,
+    /// Amplitude of every wave, peak deviation from 0 (mm).
+    #[arg(long, default_value_t = 2.0, value_name = "MM")]
+    amplitude: f64,
+    /// Length of each run (s).
+    #[arg(long, default_value_t = paper::DEFAULT_DURATION_S, value_name = "S")]
+    duration: f64,
+    /// Apply the law's u exactly instead of quantised to one SMO count (0.31 mV).
+    #[arg(long)]
+    no_quantize: bool,
+    /// Print one JSON object on stdout instead of the tables.
+    #[arg(long)]
+    json: bool,
+    /// Also write the plots (SVG and PNG), paper.json and paper.txt into this directory.
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+}
+
+fn parse_gains(text: &str) -> Result<GainSet, String> {
+    text.parse().map_err(|e| format!("{e}"))
+}
+
+fn parse_delay(text: &str) -> Result<DelaySamples, String> {
+    let samples: f64 = text
+        .trim()
+        .parse()
+        .map_err(|_| format!("`{text}` is not a number of samples"))?;
+    DelaySamples::new(samples).map_err(|e| e.to_string())
+}
+
+fn parse_compensation(text: &str) -> Result<Compensation, String> {
+    text.parse().map_err(|e| format!("{e}"))
+}
+
+/// Runs the experiments and prints (or writes) the report.
+pub fn run(args: PaperArgs) -> CliResult {
+    let options = PaperOptions {
+        delay: args.delay,
+        compensation: args.compensate,
+        amplitude_mm: args.amplitude,
+        duration_s: args.duration,
+        quantize_drive: !args.no_quantize,
+        ..PaperOptions::new(args.gains)
+    };
+    options.validate()?;
+    let started = Instant::now();
+    log::info!(
+        "24 runs of {} s on {}, {} gains, delay {} samples, compensation {}, on {} threads",
+        options.duration_s,
+        options.plant.name(),
+        options.gains,
+        options.delay.samples(),
+        options.compensation,
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    );
+    let report = paper::run_paper(&options)?;
+    let text = table::render(&report);
+    let document = serde_json::to_string_pretty(&json::to_json(&report))?;
+    if let Some(dir) = &args.out {
+        let files = plots::write_plots(&report, dir)?;
+        for (name, contents) in [("paper.json", &document), ("paper.txt", &text)] {
+            let path = dir.join(name);
+            std::fs::write(&path, contents).map_err(|source| PaperError::Write { path, source })?;
+        }
+        log::info!(
+            "wrote {} plot files, paper.json and paper.txt to {}",
+            files.len(),
+            dir.display()
+        );
+    }
+    if args.json {
+        println!("{document}");
+    } else {
+        print!("{text}");
+    }
+    log::info!(
+        "paper: done in {:.2} s (simulations {:.2} s)",
+        started.elapsed().as_secs_f64(),
+        report.wall_time_s
+    );
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,10 @@
+//! Figures and plots of a run, shared by the offline simulation (`pum-bridge paper`) and the
+//! runtime reports: [`metrics`] computes e_rms, e_max, the saturated fraction and the chatter of
+//! the drive over the window after the first reference period; [`plot`] draws SVG and PNG line
+//! plots with an embedded font.
+
+pub mod metrics;
+pub mod plot;
+
+pub use metrics::{MetricSample, MetricsAccumulator, RunMetrics};
+pub use plot::{PlotError, PlotFiles, Series, plot_series};

@@ -1,0 +1,298 @@
+//! `pum-bridge paper` as the real binary: the JSON object, the files of `--out`, and exit status 2
+//! with a clear message for bad arguments.
+
+use std::path::Path;
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+use serde_json::Value;
+
+/// Generous: a debug build runs the 24 short runs in a second or two; this only stops a hang.
+const TIMEOUT: Duration = Duration::from_secs(240);
+
+fn pum_bridge(args: &[&str]) -> Output {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_pum-bridge"))
+        .args(args)
+        .env("RUST_LOG", "warn")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start pum-bridge");
+    // Drain the pipes on threads so a large output cannot block the child.
+    let mut stdout = child.stdout.take().unwrap();
+    let mut stderr = child.stderr.take().unwrap();
+    let out = std::thread::spawn(move || {
+        let mut buf = Vec::new();
+        std::io::Read::read_to_end(&mut stdout, &mut buf).unwrap();
+        buf
+    });
+    let err = std::thread::spawn(move || {
+        let mut buf = Vec::new();
+        std::io::Read::read_to_end(&mut stderr, &mut buf).unwrap();
+        buf
+    });
+    let started = Instant::now();
+    let status = loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            break status;
+        }
+        if started.elapsed() > TIMEOUT {
+            child.kill().unwrap();
+            panic!("pum-bridge {args:?} did not finish within {TIMEOUT:?}");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    Output {
+        status,
+        stdout: out.join().unwrap(),
+        stderr: err.join().unwrap(),
+    }
+}
+
+fn json_of(args: &[&str]) -> Value {
+    let out = pum_bridge(args);
+    assert!(
+        out.status.success(),
+        "{args:?}: {}\n{}",
+        out.status,
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap_or_else(|e| {
+        panic!(
+            "{args:?}: stdout is not one JSON object ({e}):\n{}",
+            String::from_utf8_lossy(&out.stdout)
+        )
+    })
+}
+
+fn number(v: &Value, key: &str) -> f64 {
+    v[key]
+        .as_f64()
+        .unwrap_or_else(|| panic!("`{key}` is not a number in {v}"))
+}
+
+#[test]
+fn json_has_the_24_runs_and_every_field() {
+    let doc = json_of(&["paper", "--json", "--duration", "1"]);
+    assert_eq!(doc["gains"], "paper");
+    assert_eq!(number(&doc, "delay_samples"), 0.0);
+    assert_eq!(doc["compensation"], "auto");
+    let runs = doc["runs"].as_array().expect("runs");
+    assert_eq!(runs.len(), 24);
+    let mut cells = std::collections::BTreeSet::new();
+    for r in runs {
+        let wave = r["wave"].as_str().unwrap();
+        let controller = r["controller"].as_str().unwrap();
+        let f = number(r, "frequency_hz");
+        assert!(["sine", "triangle"].contains(&wave), "{r}");
+        assert!(
+            ["itsmaibc", "pid_eso", "aibc_eso", "pidsmc_eso"].contains(&controller),
+            "{r}"
+        );
+        assert!([1.0, 5.0, 10.0].contains(&f), "{r}");
+        assert_eq!(number(r, "amplitude_mm"), 2.0);
+        assert!(cells.insert((wave.to_owned(), controller.to_owned(), f as u32)));
+        for key in ["paper_e_rms_mm", "paper_e_max_mm"] {
+            assert!(number(r, key) > 0.0, "{key} in {r}");
+        }
+        let diverged = r["diverged"].as_bool().expect("diverged");
+        if diverged {
+            // No figure pretends to be a result, and none is NaN.
+            assert!(r["e_rms_mm"].is_null() && r["e_max_mm"].is_null(), "{r}");
+            assert!(number(r, "diverged_at_s") >= 0.0);
+        } else {
+            let (rms, max) = (number(r, "e_rms_mm"), number(r, "e_max_mm"));
+            assert!(rms > 0.0 && rms <= max, "{r}");
+            let s = number(r, "saturated_fraction");
+            assert!((0.0..=1.0).contains(&s), "{r}");
+            assert!(number(r, "chatter_v_per_sample") >= 0.0, "{r}");
+        }
+        assert!(r["flags"].is_array());
+        // PIDSMC + ESO with the paper's gains: violently unstable (control.md).
+        assert_eq!(diverged, controller == "pidsmc_eso", "{r}");
+    }
+    // AIBC + ESO with the paper's gains is flagged, not passed off by its small error.
+    let aibc_1hz_sine = runs
+        .iter()
+        .find(|r| r["controller"] == "aibc_eso" && r["wave"] == "sine" && r["frequency_hz"] == 1.0)
+        .unwrap();
+    let flags: Vec<&str> = aibc_1hz_sine["flags"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| f.as_str().unwrap())
+        .collect();
+    assert!(flags.contains(&"chatter"), "{aibc_1hz_sine}");
+
+    let convergence = doc["convergence"].as_array().expect("convergence");
+    let e0: Vec<f64> = convergence.iter().map(|c| number(c, "e0_mm")).collect();
+    assert_eq!(e0, [0.05, 0.1, 0.2]);
+    for (c, paper) in convergence.iter().zip([0.0137, 0.0158, 0.0181]) {
+        assert!((number(c, "bound_s") - paper).abs() < 5e-5, "{c}");
+        assert!(number(c, "settle_time_s") > 0.0, "{c}");
+    }
+    let bound = &doc["triangle_bound_mm"];
+    for (key, five, ten) in [
+        ("amplitude_2mm", 0.061, 0.234),
+        ("amplitude_1mm", 0.0156, 0.061),
+    ] {
+        assert!(
+            (number(&bound[key], "5") - five).abs() < 0.001,
+            "{key}: {bound}"
+        );
+        assert!(
+            (number(&bound[key], "10") - ten).abs() < 0.001,
+            "{key}: {bound}"
+        );
+        assert!(number(&bound[key], "1") > 0.0);
+    }
+}
+
+#[test]
+fn json_names_the_gain_set_delay_and_compensation_that_ran() {
+    let doc = json_of(&[
+        "paper",
+        "--json",
+        "--duration",
+        "0.5",
+        "--gains",
+        "stable",
+        "--delay",
+        "1",
+        "--compensate",
+        "off",
+    ]);
+    assert_eq!(doc["gains"], "stable");
+    assert_eq!(number(&doc, "delay_samples"), 1.0);
+    assert_eq!(doc["compensation"], "off");
+    assert_eq!(number(&doc, "compensated_samples"), 0.0);
+    assert!(
+        doc["gain_deviations"]["aibc_eso"]
+            .as_str()
+            .unwrap()
+            .contains("700")
+    );
+    // One sample of delay without compensation: ITSMAIBC chatters or diverges on every wave.
+    for r in doc["runs"].as_array().unwrap() {
+        if r["controller"] == "itsmaibc" {
+            let flags = r["flags"].as_array().unwrap();
+            assert!(!flags.is_empty(), "{r}");
+        }
+    }
+}
+
+fn assert_svg(path: &Path) {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    assert!(
+        text.starts_with("<svg") || text.starts_with("<?xml"),
+        "{}",
+        path.display()
+    );
+    assert!(text.trim_end().ends_with("</svg>"), "{}", path.display());
+}
+
+fn assert_png(path: &Path) {
+    let bytes = std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    assert!(
+        bytes.len() > 1000,
+        "{}: {} bytes",
+        path.display(),
+        bytes.len()
+    );
+    assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n", "{}", path.display());
+    // The last chunk of a complete PNG is IEND.
+    assert_eq!(
+        &bytes[bytes.len() - 8..bytes.len() - 4],
+        b"IEND",
+        "{}",
+        path.display()
+    );
+}
+
+#[test]
+fn out_writes_plots_json_and_tables() {
+    let dir = tempfile::tempdir().unwrap();
+    let out_dir = dir.path().join("paper-out");
+    let out = pum_bridge(&[
+        "paper",
+        "--duration",
+        "0.3",
+        "--gains",
+        "stable",
+        "--out",
+        out_dir.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stdout = String::from_utf8(out.stdout).unwrap();
+    assert!(
+        stdout.contains("Table 2") && stdout.contains("Table 3"),
+        "{stdout}"
+    );
+    for wave in ["sine", "triangle"] {
+        for f in [1, 5, 10] {
+            for law in ["itsmaibc", "pid_eso", "aibc_eso", "pidsmc_eso"] {
+                for plot in ["tracking", "error", "drive"] {
+                    let stem = format!("{wave}_{f}hz_{law}_{plot}");
+                    assert_svg(&out_dir.join(format!("{stem}.svg")));
+                    assert_png(&out_dir.join(format!("{stem}.png")));
+                }
+            }
+        }
+    }
+    assert_svg(&out_dir.join("convergence_error.svg"));
+    assert_png(&out_dir.join("convergence_error.png"));
+    let json: Value =
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("paper.json")).unwrap())
+            .unwrap();
+    assert_eq!(json["runs"].as_array().unwrap().len(), 24);
+    let text = std::fs::read_to_string(out_dir.join("paper.txt")).unwrap();
+    assert_eq!(text, stdout, "paper.txt is what was printed");
+}
+
+#[test]
+fn bad_arguments_exit_2_with_a_message() {
+    for (args, message) in [
+        (
+            &["paper", "--duration", "-1"][..],
+            "duration -1 s must be a positive",
+        ),
+        (
+            &["paper", "--duration", "0"][..],
+            "duration 0 s must be a positive",
+        ),
+        (
+            &["paper", "--duration", "1e6"][..],
+            "duration 1000000 s must be a positive finite number of at most 120 s",
+        ),
+        (
+            &["paper", "--amplitude", "NaN"][..],
+            "amplitude NaN mm must be a positive",
+        ),
+        (
+            &["paper", "--gains", "tuned"][..],
+            "unknown gain set `tuned`",
+        ),
+        (
+            &["paper", "--compensate", "sometimes"][..],
+            "unknown delay compensation `sometimes`",
+        ),
+        (
+            &["paper", "--delay", "9"][..],
+            "delay of 9 samples is outside 0..=8",
+        ),
+        (
+            &["paper", "--delay", "one"][..],
+            "`one` is not a number of samples",
+        ),
+    ] {
+        let out = pum_bridge(args);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {stderr}");
+        assert!(stderr.contains(message), "{args:?}: {stderr}");
+        assert!(out.stdout.is_empty(), "{args:?}: nothing on stdout");
+    }
+}
