@@ -1,10 +1,13 @@
 //! pum-bridge: the host side of a hardware-in-the-loop motion bridge for a PI M-663 piezoelectric
 //! ultrasonic motor stage on a PI C-867 controller box.
 
+pub mod can;
 pub mod cli;
 pub mod control;
+pub mod gcs;
 pub mod paper;
 pub mod reference;
 pub mod report;
-pub mod sim;
 pub mod runtime;
+pub mod sim;
+pub mod surgery;

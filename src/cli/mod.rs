@@ -8,6 +8,8 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 pub mod paper;
+pub mod probe;
+pub mod surgery;
 
 /// What a subcommand returns when it cannot do its job: the message says what is wrong.
 pub type CliResult = Result<ExitCode, Box<dyn std::error::Error + Send + Sync>>;
@@ -25,12 +27,19 @@ pub struct Cli {
 enum Command {
     /// The paper's experiments in simulation: Tables 2 and 3, convergence, triangle bound.
     Paper(paper::PaperArgs),
+    /// Is everything there? Reports the box, the sensors (one second at 1 kHz SYNC) and the
+    /// link budget; exit 0 only when the box and both sensors answer.
+    Probe(probe::ProbeArgs),
+    /// A surgical procedure: `--check` validates the file and prints its plan (no hardware).
+    Surgery(surgery::SurgeryArgs),
 }
 
 /// Runs one subcommand (one match arm per subcommand module).
 fn run(command: Command) -> CliResult {
     match command {
         Command::Paper(args) => paper::run(args),
+        Command::Probe(args) => probe::run(args),
+        Command::Surgery(args) => surgery::run(args),
     }
 }
 

@@ -1,0 +1,64 @@
+//! The one error enum of the CAN input.
+
+use std::io;
+
+use pum_protocols::can::CatalogueError;
+use pum_protocols::candump::CandumpError;
+use pum_protocols::slcan::SlcanError;
+
+use crate::gcs::PortError;
+
+/// A CAN operation failed; each variant names the interface or port and what explains it.
+#[derive(Debug, thiserror::Error)]
+pub enum CanError {
+    /// A `--can` value is not `socketcan:IFACE` or `slcan:PATH[@BAUD]`.
+    #[error("bad CAN spec {spec:?}: {reason}")]
+    BadSpec { spec: String, reason: String },
+    /// `socket(AF_CAN)` fails with EAFNOSUPPORT (97): the kernel has no CAN.
+    #[error(
+        "socketcan:{iface}: this kernel has no CAN support (socket(AF_CAN) fails); use slcan:PATH with a USB-CAN adapter, or run the vcan tests in scripts/vcan-vm.sh"
+    )]
+    NoKernelCan { iface: String },
+    /// The interface does not exist (ENODEV, 19).
+    #[error(
+        "socketcan:{iface}: no interface {iface}: `ip link add dev vcan0 type vcan && ip link set up vcan0` (scripts/vcan.sh)"
+    )]
+    NoSuchInterface { iface: String },
+    /// Any other failure of the CAN socket.
+    #[error("socketcan:{iface}: {what}: {source}")]
+    Socket {
+        iface: String,
+        what: &'static str,
+        source: io::Error,
+    },
+    /// The slcan adapter's serial line could not be opened.
+    #[error("slcan: {0}")]
+    Port(#[from] PortError),
+    /// The adapter answered BEL (error) to a command of the open sequence.
+    #[error(
+        "slcan:{path}: the adapter refused {command} (BEL); is it open in another program? unplug and replug it"
+    )]
+    AdapterRefused { path: String, command: &'static str },
+    /// The transport vanished: the adapter was unplugged or its pty closed.
+    #[error("{transport}: the CAN transport closed ({detail}); is the adapter still connected?")]
+    Closed { transport: String, detail: String },
+    /// Any other I/O failure on the slcan line.
+    #[error("slcan:{path}: {what}: {source}")]
+    SlcanIo {
+        path: String,
+        what: &'static str,
+        source: io::Error,
+    },
+    /// A frame could not be encoded as an slcan line.
+    #[error("slcan encode: {0}")]
+    Slcan(#[from] SlcanError),
+    /// A message could not be encoded as a frame.
+    #[error("catalogue: {0}")]
+    Catalogue(#[from] CatalogueError),
+    /// A candump line could not be written.
+    #[error("candump: {0}")]
+    Candump(#[from] CandumpError),
+    /// The rx thread could not be started, or it panicked.
+    #[error("sensor rx thread: {what}")]
+    Thread { what: String },
+}

@@ -1,0 +1,43 @@
+//! CAN input: the encoder and force sensor nodes over SocketCAN or slcan.
+//!
+//! - [`CanSpec`]: `socketcan:IFACE` or `slcan:PATH[@BAUD]`, the one syntax of every `--can`.
+//! - [`bus`]: one bus over `embedded_can::Frame` frames (this crate uses
+//!   `pum_protocols::can::CanFrame`) with two backends, each split into a receive half for the rx
+//!   thread and a transmit half for the cycle thread: [`socketcan_bus`] and [`slcan_bus`].
+//! - [`CanMaster`]: the transmit side's CANopen roles: NMT master (`01 00` start all, `02 00`
+//!   stop all) and SYNC producer (counter 1…240).
+//! - [`SensorRx`]: the rx thread: decodes encoder and force samples into timestamped values in
+//!   mm and N with their SYNC counter and status, monitors heartbeats (a node silent for 300 ms
+//!   is lost), reports EMCYs, counts what does not decode, and sends [`SensorEvent`]s over a
+//!   bounded channel to the cycle thread.
+//! - [`SamplePairing`]: pairs the samples of a cycle by SYNC counter and counts late and
+//!   missing ones per node.
+//! - [`bus_load`]: bits on the wire (with worst-case stuffing) and the load they make.
+//! - [`can_log`]: the raw-frame hook for the recorder's candump log.
+//! - [`SensorInput`]: all of it connected in one call.
+//!
+//! Every byte is produced and parsed by `pum_protocols` (catalogue, slcan, candump).
+
+pub mod bus;
+pub mod bus_load;
+pub mod can_log;
+mod error;
+pub mod heartbeat;
+mod master;
+pub mod sample_pairing;
+mod sensor_event;
+mod sensor_input;
+mod sensor_rx;
+pub mod slcan_bus;
+pub mod socketcan_bus;
+mod spec;
+
+pub use bus::{BusInfo, BusStats, CanBus, FrameReceiver, FrameSender, ReceivedFrame};
+pub use can_log::{CanDirection, CanLogEntry, CandumpClock, format_candump};
+pub use error::CanError;
+pub use master::{CanMaster, SyncSent};
+pub use sample_pairing::{CycleSamples, NodeSampleCounts, SamplePairing};
+pub use sensor_event::{EncoderReading, ForceReading, SensorEvent};
+pub use sensor_input::SensorInput;
+pub use sensor_rx::{SensorRx, SensorRxConfig, SensorRxStats};
+pub use spec::CanSpec;

@@ -1,0 +1,302 @@
+//! The sequencer in closed loop, offline: the mock's plant (m663 profile, membrane) driven through
+//! [`DrivenStage`], the law ([`Controller`], ITSMAIBC by default) on the backward-difference
+//! velocity, at the loop period — the cycle the runtime will run, without the transports.
+//!
+//! Per sample k: the stage is advanced to t_k; the encoder (0.1 µm) and the force (quantised to
+//! 1 µN, as the CAN force node sends it) are read; [`Sequencer::observe`]; the reference at
+//! t_k + lead·Ts; the law on positions relative to the start (its model (47) is linearised
+//! there); the drive quantised to one SMO count and scheduled at t_k + delay. On an abort the
+//! on_abort actions run as the runtime will run them: output 0 (and `#24`, which offline is the
+//! same: the drive stays 0), hold, then — if allowed — the law is reset and the retract reference
+//! is tracked back to the start.
+//!
+//! The plant's x is the stage position minus the start (the plant starts at rest at x = 0), so a
+//! membrane given as [`MembraneParams`] has its `contact_mm` relative to the start.
+
+use pum_device_mock::plant::{MembraneParams, Plant, PlantProfile};
+use pum_device_mock::stage::{DrivenStage, StageError};
+use pum_protocols::can::units::{micronewtons_to_n, n_to_micronewtons_saturating};
+use pum_protocols::gcs::drive::{SMO_FULL_SCALE, quantize_volts};
+
+use super::event::SequencerEvent;
+use super::procedure::{AbortAction, Procedure};
+use super::report::{ReportError, SurgeryReport};
+use super::sequencer::{AbortStage, SensorView, Sequencer, SequencerError, Status};
+use crate::control::{
+    BackwardDifference, ControlLaw, Controller, ControllerConfig, GainSet, LawKind, ReferenceSample,
+};
+use crate::reference::PointToPoint;
+
+/// The rig of an offline run.
+#[derive(Debug, Clone)]
+pub struct OfflineRig {
+    /// The stage physics.
+    pub profile: PlantProfile,
+    /// The membrane, `contact_mm` relative to the start (None: free air).
+    pub membrane: Option<MembraneParams>,
+    /// The law, its gains, period and delay compensation.
+    pub controller: ControllerConfig,
+    /// Where the stage starts (absolute mm).
+    pub start_mm: f64,
+    /// Delay between sampling and the drive taking effect, in samples (lockstep emulation).
+    pub apply_delay_samples: f64,
+}
+
+impl OfflineRig {
+    /// The paper's rig as the mock emulates it: m663 plant, start at 9.0 mm, the PE film 1 mm
+    /// ahead tearing at 0.12 N, ITSMAIBC (stable gains) at 1 kHz, no delay.
+    pub fn vta() -> Self {
+        Self {
+            profile: PlantProfile::m663(),
+            membrane: Some(MembraneParams::pe_film(1.0).tearing_at(0.12)),
+            controller: ControllerConfig::new(LawKind::Itsmaibc, GainSet::Stable),
+            start_mm: 9.0,
+            apply_delay_samples: 0.0,
+        }
+    }
+
+    /// The same rig with another membrane.
+    pub fn with_membrane(mut self, membrane: Option<MembraneParams>) -> Self {
+        self.membrane = membrane;
+        self
+    }
+}
+
+/// One sample of an offline run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OfflineSample {
+    /// Sample index.
+    pub k: u64,
+    /// t_k (s).
+    pub t_s: f64,
+    /// Encoder position, absolute (mm).
+    pub position_mm: f64,
+    /// The reference at t_k (absolute).
+    pub reference: ReferenceSample,
+    /// e_k = y_k − x_d(t_k) (mm).
+    pub error_mm: f64,
+    /// The force as the sensor sent it (1 µN steps) (N).
+    pub force_n: f64,
+    /// The plant's contact force (N).
+    pub true_force_n: f64,
+    /// What the sequencer was given (after `tamper`).
+    pub view: SensorView,
+    /// The drive value applied for this sample, after SMO quantisation (V).
+    pub volts: f64,
+    /// The step running after `observe` (None: aborted or done).
+    pub step: Option<usize>,
+}
+
+/// The result of an offline run.
+#[derive(Debug, Clone)]
+pub struct OfflineRun {
+    /// Every sample.
+    pub samples: Vec<OfflineSample>,
+    /// Every event, in order.
+    pub events: Vec<SequencerEvent>,
+    /// The on_abort actions executed, with their time (s).
+    pub actions: Vec<(f64, AbortAction)>,
+    /// Why a retract asked for by on_abort was refused, if it was.
+    pub retract_refused: Option<SequencerError>,
+    /// When the membrane tore (plant time = procedure time, s).
+    pub torn_at_s: Option<f64>,
+    /// The sequencer at the end (timeline, contact, status).
+    pub sequencer: Sequencer,
+    /// The surgery report.
+    pub report: SurgeryReport,
+}
+
+/// Why an offline run could not be made.
+#[derive(Debug, thiserror::Error)]
+pub enum OfflineError {
+    /// The sequencer refused the procedure at this start.
+    #[error(transparent)]
+    Sequencer(#[from] SequencerError),
+    /// The stage refused a drive value.
+    #[error("stage: {0}")]
+    Stage(#[from] StageError),
+    /// The report could not be built.
+    #[error("report: {0}")]
+    Report(#[from] ReportError),
+    /// The run did not finish within the time it was given.
+    #[error("the run did not finish within {limit_s:.3} s (status {status:?})")]
+    DidNotFinish {
+        /// The time given (s).
+        limit_s: f64,
+        /// The sequencer's state then.
+        status: Status,
+    },
+}
+
+/// Where the on_abort execution stands.
+enum Drive {
+    /// The law drives the reference.
+    Law,
+    /// on_abort action `next` is due (the drive is 0), after `wait_until_s`.
+    OnAbort { next: usize, wait_until_s: f64 },
+    /// Nothing more to do: drive 0.
+    Off,
+}
+
+/// Runs `procedure` on `rig` to its end. `tamper` may change what the sequencer sees at each
+/// sample (sensor loss, a stuck reading) — the law still gets the encoder as the runtime would
+/// (the last valid position when a reading is lost).
+pub fn run_offline(
+    procedure: &Procedure,
+    rig: &OfflineRig,
+    mut tamper: impl FnMut(u64, &Sequencer, &mut SensorView),
+) -> Result<OfflineRun, OfflineError> {
+    let config = rig.controller;
+    let ts = config.sample_period;
+    let ts_s = ts.seconds();
+    let mut sequencer = Sequencer::new(procedure.clone(), rig.start_mm, ts)?;
+    let mut plant = Plant::new(rig.profile.clone());
+    plant.set_membrane(rig.membrane);
+    let mut stage = DrivenStage::new(plant);
+    let mut law = Controller::new(&config);
+    let mut velocity = BackwardDifference::new(ts);
+    let lead_s = law.reference_lead_samples() * ts_s;
+    let limits = procedure.limits;
+
+    // Long enough for the worst case of every step and of on_abort, plus a second.
+    let on_abort_s: f64 = procedure
+        .on_abort
+        .actions
+        .iter()
+        .map(|a| match *a {
+            AbortAction::Hold { duration_s } => duration_s,
+            AbortAction::Retract { velocity_mm_s, .. } => PointToPoint::shortest_duration_s(
+                limits.travel_max_mm - limits.travel_min_mm,
+                velocity_mm_s,
+                limits.acceleration_max_mm_s2,
+            ),
+            _ => 0.0,
+        })
+        .sum();
+    let limit_s = sequencer.plan().worst_case_duration_s + on_abort_s + 1.0;
+    let max_k = (limit_s / ts_s).ceil() as u64;
+
+    let mut samples = Vec::with_capacity(max_k as usize + 1);
+    let mut events = Vec::new();
+    let mut actions = Vec::new();
+    let mut retract_refused = None;
+    let mut drive = Drive::Law;
+    let mut law_position_mm = rig.start_mm;
+    for k in 0..=max_k {
+        let t_s = sequencer.time_of(k);
+        stage.advance_to(t_s);
+        let position_mm = rig.start_mm + stage.plant().encoder_mm();
+        let true_force_n = stage.plant().force_n();
+        let force_n = micronewtons_to_n(n_to_micronewtons_saturating(true_force_n));
+        let mut view = SensorView {
+            position_mm,
+            force_n,
+            encoder_ok: true,
+            force_ok: true,
+        };
+        tamper(k, &sequencer, &mut view);
+        for event in sequencer.observe(k, view) {
+            events.push(event);
+            if matches!(event, SequencerEvent::Aborted { .. }) {
+                drive = Drive::OnAbort {
+                    next: 0,
+                    wait_until_s: t_s,
+                };
+            }
+        }
+        // on_abort, as the runtime executes it.
+        while let Drive::OnAbort { next, wait_until_s } = drive {
+            if t_s < wait_until_s - 1e-9 {
+                break;
+            }
+            let Some(&action) = procedure.on_abort.actions.get(next) else {
+                drive = Drive::Off;
+                break;
+            };
+            actions.push((t_s, action));
+            drive = Drive::OnAbort {
+                next: next + 1,
+                wait_until_s: t_s,
+            };
+            match action {
+                AbortAction::OutputZero | AbortAction::StopAll => {}
+                AbortAction::Hold { duration_s } => {
+                    drive = Drive::OnAbort {
+                        next: next + 1,
+                        wait_until_s: t_s + duration_s,
+                    };
+                }
+                AbortAction::Retract { .. } => match sequencer.begin_retract(t_s) {
+                    Ok(event) => {
+                        events.push(event);
+                        law.reset();
+                        velocity.reset();
+                        drive = Drive::Law;
+                    }
+                    Err(e) => {
+                        retract_refused = Some(e);
+                        drive = Drive::Off;
+                    }
+                },
+            }
+        }
+        if view.encoder_ok {
+            law_position_mm = view.position_mm;
+        }
+        let driving = matches!(drive, Drive::Law)
+            && matches!(
+                sequencer.status(),
+                Status::Running { .. }
+                    | Status::Aborted {
+                        stage: AbortStage::Retracting
+                    }
+            );
+        let measured = velocity.measure(law_position_mm - rig.start_mm);
+        let volts = if driving {
+            let r = sequencer.reference_at(t_s + lead_s);
+            let relative = ReferenceSample {
+                position_mm: r.position_mm - rig.start_mm,
+                ..r
+            };
+            quantize_volts(law.step(measured, relative), SMO_FULL_SCALE)
+        } else {
+            0.0
+        };
+        stage.schedule(t_s + rig.apply_delay_samples * ts_s, volts)?;
+        let reference = sequencer.reference_at(t_s);
+        samples.push(OfflineSample {
+            k,
+            t_s,
+            position_mm,
+            reference,
+            error_mm: position_mm - reference.position_mm,
+            force_n,
+            true_force_n,
+            view,
+            volts,
+            step: sequencer.current_step(),
+        });
+        let done = sequencer.is_finished() || matches!(drive, Drive::Off);
+        if done {
+            break;
+        }
+    }
+    if !(sequencer.is_finished() || matches!(drive, Drive::Off)) {
+        return Err(OfflineError::DidNotFinish {
+            limit_s,
+            status: sequencer.status(),
+        });
+    }
+    let t: Vec<f64> = samples.iter().map(|s| s.t_s).collect();
+    let e: Vec<f64> = samples.iter().map(|s| s.error_mm).collect();
+    let report = sequencer.report(&t, &e)?;
+    Ok(OfflineRun {
+        torn_at_s: stage.plant().state().torn_at_s,
+        samples,
+        events,
+        actions,
+        retract_refused,
+        sequencer,
+        report,
+    })
+}

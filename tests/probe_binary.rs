@@ -1,0 +1,240 @@
+//! `pum-bridge probe` as the real binary against peers on real ptys: a minimal box on one, an
+//! slcan adapter with both nodes on the other. Exit 0 and a JSON object when all answer; exit
+//! 1 and a message naming what is missing otherwise.
+
+mod can_support;
+mod driver_support;
+
+use std::process::{Command, Output, Stdio};
+use std::sync::atomic::Ordering;
+use std::time::{Duration, Instant};
+
+use can_support::{Acks, SlcanPeer};
+use driver_support::ReactiveBox;
+
+/// Runs the binary, killing it if it takes longer than a generous timeout.
+fn probe(args: &[&str]) -> Output {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_pum-bridge"))
+        .arg("probe")
+        .args(args)
+        .env("RUST_LOG", "warn")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn pum-bridge");
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while child.try_wait().unwrap().is_none() {
+        if Instant::now() > deadline {
+            let _ = child.kill();
+            panic!("pum-bridge probe did not finish in 60 s");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    child.wait_with_output().unwrap()
+}
+
+#[test]
+fn probe_exits_0_with_a_json_object_when_the_box_and_both_sensors_answer() {
+    let gcs = ReactiveBox::start();
+    let can = SlcanPeer::start(Acks::Cr);
+    let port = gcs.path.display().to_string();
+    let spec = can.spec();
+    let out = probe(&[
+        "--port",
+        &port,
+        "--can",
+        &spec,
+        "--json",
+        "--measure-s",
+        "0.5",
+    ]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "stdout {stdout}\nstderr {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let json: serde_json::Value = serde_json::from_str(&stdout).expect("one JSON object");
+    assert_eq!(json["ok"], true);
+    assert_eq!(json["box"]["model"], "C-867.160");
+    assert_eq!(json["box"]["stage"], "M-663.465");
+    assert_eq!(json["box"]["travel"]["max_mm"], 18.0);
+    assert_eq!(json["box"]["max_motor_output"], 32767);
+    assert_eq!(json["box"]["servo_on"], false);
+    assert_eq!(json["box"]["referenced"], false);
+    assert_eq!(json["box"]["error"]["code"], 0);
+    assert_eq!(json["can"]["backend"], "slcan");
+    assert_eq!(json["sensors"][0]["name"], "encoder");
+    assert_eq!(json["sensors"][1]["name"], "force");
+    for node in [0, 1] {
+        let s = &json["sensors"][node];
+        assert_eq!(s["present"], true, "{s}");
+        assert_eq!(s["heartbeat_state"], "Operational", "{s}");
+        let counts = &s["counts"];
+        let seen = counts["on_time"].as_u64().unwrap() + counts["late"].as_u64().unwrap();
+        assert!(seen > 0, "{s}");
+    }
+    // The first encoder sample answers the first SYNC: 90 000 counts = 9 mm, counter 1.
+    assert_eq!(json["sensors"][0]["sample"]["value"], 9.0);
+    assert_eq!(json["sensors"][0]["sample"]["unit"], "mm");
+    assert_eq!(json["sensors"][0]["sample"]["sync_counter"], 1);
+    assert!(json["can"]["syncs_sent"].as_u64().unwrap() >= 400);
+    assert!(json["can"]["bus_load"]["bits_per_s"].as_f64().unwrap() > 0.0);
+    assert!(
+        json["can"]["serial_line"]["received_bytes_per_s"]
+            .as_f64()
+            .unwrap()
+            > 0.0
+    );
+    assert_eq!(
+        json["link_budget"]["verdict"], "refused",
+        "115200 cannot carry 1 kHz"
+    );
+    assert_eq!(json["link_budget"]["suggested_rate_hz"], 800);
+    gcs.stop();
+    can.stop();
+}
+
+#[test]
+fn probe_prints_a_table_by_default() {
+    let gcs = ReactiveBox::start();
+    let can = SlcanPeer::start(Acks::Cr);
+    let port = gcs.path.display().to_string();
+    let spec = can.spec();
+    let out = probe(&[
+        "--port",
+        &port,
+        "--can",
+        &spec,
+        "--link",
+        "usb",
+        "--measure-s",
+        "0.2",
+    ]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    println!("{stdout}");
+    assert_eq!(out.status.code(), Some(0), "{stdout}");
+    for row in [
+        "box       C-867.160",
+        "stage     M-663.465",
+        "encoder   node 1: heartbeat Operational",
+        "force     node 2:",
+        "bus load  ",
+        "link      usb at 1000 Hz",
+        "result    ok",
+    ] {
+        assert!(stdout.contains(row), "no {row:?} in\n{stdout}");
+    }
+    gcs.stop();
+    can.stop();
+}
+
+#[test]
+fn probe_against_a_missing_port_exits_1_naming_it() {
+    let can = SlcanPeer::start(Acks::Cr);
+    let spec = can.spec();
+    let out = probe(&[
+        "--port",
+        "/dev/ttyNOPE-pum-probe",
+        "--can",
+        &spec,
+        "--measure-s",
+        "0.2",
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("the box does not answer: /dev/ttyNOPE-pum-probe does not exist"),
+        "{stderr}"
+    );
+    // The sensors were still probed, and they are fine.
+    assert!(!stderr.contains("no samples"), "{stderr}");
+    can.stop();
+}
+
+#[test]
+fn probe_names_a_silent_sensor_and_what_to_check() {
+    let gcs = ReactiveBox::start();
+    let can = SlcanPeer::start(Acks::Cr);
+    can.switches
+        .mute_force_samples
+        .store(true, Ordering::Relaxed);
+    can.switches
+        .mute_force_heartbeat
+        .store(true, Ordering::Relaxed);
+    let port = gcs.path.display().to_string();
+    let spec = can.spec();
+    let out = probe(&[
+        "--port",
+        &port,
+        "--can",
+        &spec,
+        "--json",
+        "--measure-s",
+        "0.2",
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("no samples from the force sensor (node 2, TPDO 0x182); it sends nothing: check its power, the bus termination"),
+        "{stderr}"
+    );
+    let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(json["ok"], false);
+    assert_eq!(json["sensors"][0]["present"], true);
+    assert_eq!(json["sensors"][1]["present"], false);
+    assert_eq!(json["box"]["model"], "C-867.160");
+    gcs.stop();
+    can.stop();
+}
+
+#[test]
+fn probe_on_a_kernel_without_can_says_so() {
+    let has_can = socketcan::Socket::open_iface(0)
+        .map(|_: socketcan::CanSocket| ())
+        .is_ok();
+    if has_can {
+        println!("skipped: this kernel has CAN; the message under test is for kernels without it");
+        return;
+    }
+    let gcs = ReactiveBox::start();
+    let port = gcs.path.display().to_string();
+    let out = probe(&[
+        "--port",
+        &port,
+        "--can",
+        "socketcan:vcan0",
+        "--measure-s",
+        "0.2",
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("this kernel has no CAN support (socket(AF_CAN) fails)"),
+        "{stderr}"
+    );
+    gcs.stop();
+}
+
+#[test]
+fn bad_arguments_exit_2_with_what_is_wrong() {
+    let out = probe(&["--port", "/dev/x", "--can", "vcan0"]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("expected socketcan:IFACE or slcan:PATH[@BAUD]"),
+        "{stderr}"
+    );
+    let out = probe(&[
+        "--port",
+        "/dev/x",
+        "--can",
+        "slcan:/dev/y",
+        "--baud",
+        "9600",
+        "--link",
+        "usb",
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+}

@@ -1,0 +1,127 @@
+//! `pum-bridge probe` as the real binary against the mock (`pum_device_mock::start`, in this
+//! test's process; the binary opens its ptys like a box and an adapter): exit 0 and one JSON
+//! object with every field; a missing port exits 1 and names it; a box that falls silent exits 1.
+
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+use pum_device_mock::{Fault, MockConfig, MockHandle};
+
+fn probe(args: &[&str]) -> Output {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_pum-bridge"))
+        .arg("probe")
+        .args(args)
+        .env("RUST_LOG", "warn")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn pum-bridge");
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while child.try_wait().unwrap().is_none() {
+        if Instant::now() > deadline {
+            let _ = child.kill();
+            panic!("pum-bridge probe did not finish in 60 s");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    child.wait_with_output().unwrap()
+}
+
+fn mock(faults: &[&str]) -> MockHandle {
+    pum_device_mock::start(MockConfig {
+        faults: faults.iter().map(|f| f.parse::<Fault>().unwrap()).collect(),
+        ..MockConfig::default()
+    })
+    .expect("mock starts")
+}
+
+#[test]
+fn probe_against_the_mock_exits_0_with_every_field() {
+    let handle = mock(&[]);
+    let port = handle.serial_path().display().to_string();
+    let can = handle.can_spec();
+    let out = probe(&["--port", &port, "--link", "usb", "--can", &can, "--json"]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "stdout {stdout}\nstderr {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let json: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(json["ok"], true);
+    let b = &json["box"];
+    assert_eq!(b["model"], "C-867.160");
+    assert_eq!(b["stage"], "M-663.465");
+    assert_eq!(b["axes"], serde_json::json!(["1"]));
+    assert_eq!(b["travel"]["min_mm"], 0.0);
+    assert_eq!(b["travel"]["max_mm"], 18.0);
+    assert_eq!(b["max_motor_output"], 32767);
+    assert_eq!(b["referenced"], false);
+    assert_eq!(b["error"]["code"], 0);
+    assert_eq!(b["link"], "usb");
+    for (i, unit, value) in [(0, "mm", 9.0), (1, "N", 0.0)] {
+        let s = &json["sensors"][i];
+        assert_eq!(s["present"], true, "{s}");
+        assert_eq!(s["heartbeat_state"], "Operational", "{s}");
+        assert_eq!(s["sample"]["unit"], unit);
+        assert!(
+            (s["sample"]["value"].as_f64().unwrap() - value).abs() < 1e-3,
+            "{s}"
+        );
+        assert!(s["heartbeats"].as_u64().unwrap() >= 5, "{s}");
+        let c = &s["counts"];
+        let total = c["on_time"].as_u64().unwrap() + c["missing"].as_u64().unwrap();
+        assert_eq!(total, json["can"]["syncs_sent"].as_u64().unwrap(), "{s}");
+    }
+    assert_eq!(json["can"]["syncs_sent"], 1000);
+    let load = json["can"]["bus_load"]["percent_of_1_mbit"]
+        .as_f64()
+        .unwrap();
+    assert!(load > 10.0 && load < 40.0, "{load}");
+    assert_eq!(json["link_budget"]["verdict"], "fits");
+    assert!(json["problems"].as_array().unwrap().is_empty());
+    let stats = handle.shutdown();
+    assert_eq!(stats.syncs, 1000);
+    assert_eq!(stats.command_count("CST?"), 1);
+}
+
+#[test]
+fn probe_against_a_missing_port_exits_1_and_names_it() {
+    let handle = mock(&[]);
+    let can = handle.can_spec();
+    let out = probe(&[
+        "--port",
+        "/dev/ttyUSB-pum-missing",
+        "--can",
+        &can,
+        "--measure-s",
+        "0.2",
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("/dev/ttyUSB-pum-missing does not exist"),
+        "{stderr}"
+    );
+    handle.shutdown();
+}
+
+#[test]
+fn probe_against_a_silent_box_exits_1_and_says_what_to_check() {
+    let handle = mock(&["box-silent:after=0.0"]);
+    let port = handle.serial_path().display().to_string();
+    let can = handle.can_spec();
+    let out = probe(&["--port", &port, "--can", &can, "--measure-s", "0.2"]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("the box does not answer: *IDN?: no answer within"),
+        "{stderr}"
+    );
+    assert!(
+        stderr.contains("the baud (rs232:115200; it must match the box) or --link usb"),
+        "{stderr}"
+    );
+    handle.shutdown();
+}
