@@ -104,6 +104,20 @@ impl ClosedLoop {
         })
     }
 
+    /// A cycle whose reference the caller supplies every cycle through
+    /// [`step_with`](Self::step_with) (the surgery sequencer); the held reference is a hold at
+    /// the origin and is never sampled.
+    pub fn with_external_reference(
+        config: &ControllerConfig,
+        origin_mm: f64,
+    ) -> Result<Self, ClosedLoopError> {
+        Self::new(
+            config,
+            crate::reference::ConstantVelocity::hold(origin_mm).into(),
+            origin_mm,
+        )
+    }
+
     /// The same cycle with |SMO| limited to `smo` counts (the box's parameter 0x9).
     pub fn with_drive_bound_smo(mut self, smo: i32) -> Result<Self, ClosedLoopError> {
         if !(1..=SMO_FULL_SCALE).contains(&smo) {
@@ -119,14 +133,41 @@ impl ClosedLoop {
     /// call). A NaN sample gives 0 V (the law's NaN rule); the caller decides whether to go on.
     #[inline]
     pub fn step(&mut self, k: u64, y_mm: f64) -> CycleOutput {
-        // t_k + lead·Ts, computed as the control module's contract writes it.
-        let t_s = k as f64 * self.ts_s;
+        let (t_s, t_law_s) = self.reference_instants(k);
         let reference = self.reference.sample(t_s);
-        let law_reference = if self.lead_samples == 0.0 {
+        let law_reference = if t_law_s == t_s {
             reference
         } else {
-            self.reference.sample(t_s + self.lead_samples * self.ts_s)
+            self.reference.sample(t_law_s)
         };
+        self.step_with(k, y_mm, reference, law_reference)
+    }
+
+    /// The instants cycle k samples its reference at: t_k = k·Ts (for the error) and
+    /// t_k + lead·Ts (for the law), computed as the control module's contract writes them.
+    #[inline]
+    pub fn reference_instants(&self, k: u64) -> (f64, f64) {
+        let t_s = k as f64 * self.ts_s;
+        if self.lead_samples == 0.0 {
+            (t_s, t_s)
+        } else {
+            (t_s, t_s + self.lead_samples * self.ts_s)
+        }
+    }
+
+    /// [`step`](Self::step) with the reference supplied by the caller (sampled at the two
+    /// [`reference_instants`](Self::reference_instants)), for references that change while
+    /// the run goes on: the surgery sequencer switches phases on force triggers. The fixed
+    /// [`Reference`] held by the cycle is not used.
+    #[inline]
+    pub fn step_with(
+        &mut self,
+        k: u64,
+        y_mm: f64,
+        reference: ReferenceSample,
+        law_reference: ReferenceSample,
+    ) -> CycleOutput {
+        let t_s = k as f64 * self.ts_s;
         let velocity_mm_s = self.velocity.update(y_mm);
         let measured = Measurement {
             position_mm: y_mm - self.origin_mm,
@@ -151,7 +192,6 @@ impl ClosedLoop {
         }
     }
 
-    /// Back to the state before the first cycle (law states, velocity history).
     pub fn reset(&mut self) {
         self.controller.reset();
         self.velocity.reset();

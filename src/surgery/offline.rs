@@ -16,16 +16,13 @@
 use pum_device_mock::plant::{MembraneParams, Plant, PlantProfile};
 use pum_device_mock::stage::{DrivenStage, StageError};
 use pum_protocols::can::units::{micronewtons_to_n, n_to_micronewtons_saturating};
-use pum_protocols::gcs::drive::{SMO_FULL_SCALE, quantize_volts};
 
 use super::event::SequencerEvent;
 use super::procedure::{AbortAction, Procedure};
 use super::report::{ReportError, SurgeryReport};
 use super::sequencer::{AbortStage, SensorView, Sequencer, SequencerError, Status};
-use crate::control::{
-    BackwardDifference, ControlLaw, Controller, ControllerConfig, GainSet, LawKind, ReferenceSample,
-};
-use crate::reference::PointToPoint;
+use crate::control::{ClosedLoop, ClosedLoopError, ControllerConfig, GainSet, LawKind};
+use crate::reference::{PointToPoint, ReferenceSample};
 
 /// The rig of an offline run.
 #[derive(Debug, Clone)]
@@ -112,6 +109,9 @@ pub enum OfflineError {
     /// The sequencer refused the procedure at this start.
     #[error(transparent)]
     Sequencer(#[from] SequencerError),
+    /// The law could not be set up (a non-finite start position).
+    #[error("law: {0}")]
+    Law(#[from] ClosedLoopError),
     /// The stage refused a drive value.
     #[error("stage: {0}")]
     Stage(#[from] StageError),
@@ -153,9 +153,7 @@ pub fn run_offline(
     let mut plant = Plant::new(rig.profile.clone());
     plant.set_membrane(rig.membrane);
     let mut stage = DrivenStage::new(plant);
-    let mut law = Controller::new(&config);
-    let mut velocity = BackwardDifference::new(ts);
-    let lead_s = law.reference_lead_samples() * ts_s;
+    let mut cycle = ClosedLoop::with_external_reference(&config, rig.start_mm)?;
     let limits = procedure.limits;
 
     // Long enough for the worst case of every step and of on_abort, plus a second.
@@ -229,8 +227,7 @@ pub fn run_offline(
                 AbortAction::Retract { .. } => match sequencer.begin_retract(t_s) {
                     Ok(event) => {
                         events.push(event);
-                        law.reset();
-                        velocity.reset();
+                        cycle.reset();
                         drive = Drive::Law;
                     }
                     Err(e) => {
@@ -251,14 +248,15 @@ pub fn run_offline(
                         stage: AbortStage::Retracting
                     }
             );
-        let measured = velocity.measure(law_position_mm - rig.start_mm);
         let volts = if driving {
-            let r = sequencer.reference_at(t_s + lead_s);
-            let relative = ReferenceSample {
-                position_mm: r.position_mm - rig.start_mm,
-                ..r
-            };
-            quantize_volts(law.step(measured, relative), SMO_FULL_SCALE)
+            let (t_error_s, t_law_s) = cycle.reference_instants(k);
+            let out = cycle.step_with(
+                k,
+                law_position_mm,
+                sequencer.reference_at(t_error_s),
+                sequencer.reference_at(t_law_s),
+            );
+            out.u_applied_volts
         } else {
             0.0
         };
