@@ -1,20 +1,185 @@
-//! The emulated C-867 box, M-663 stage and sensor nodes.
+//! The emulated C-867 box, the M-663 stage and the two CAN sensor nodes — what every user tests
+//! against without hardware, and what CI runs the whole stack on.
 //!
-//! - [`stage`]: the plant as the box's output stage drives it, each drive value taking effect at
-//!   its own instant (lockstep delay, UART arrival); shared with the offline simulation.
-//! - [`plant`]: the stage physics (slider, stick–slip friction, Bouc-Wen hysteresis, heat,
-//!   encoder, membrane), plain numbers, no I/O, no clocks; used by the emulated box and directly
-//!   by the bridge's offline simulation.
+//! - **The box** on a pty: GCS 2.0 as a C-867 speaks it (LF-only framing, single-byte
+//!   commands, SPACE-LF continuation lines, the error register, the documented error codes),
+//!   its own 10 kHz servo with trapezoidal moves, reference moves that take real time, soft
+//!   limits, limit switches and hard stops, open-loop `SMO`, `RBT`; the serial link paced as
+//!   USB or RS-232 at a baud rate.
+//! - **The stage**: the m663 plant ([`plant`]) driven through the drive timeline
+//!   ([`stage::DrivenStage`]), in lockstep (deterministic, one period per SYNC) or real time
+//!   ([`clock`]).
+//! - **The sensor nodes** on CAN (an emulated slcan adapter on its own pty, or SocketCAN):
+//!   NMT, heartbeats, one TPDO per SYNC with the counter echoed, EMCY on sensor faults.
+//! - **Faults on demand** ([`fault`]) and **ground truth** per SYNC ([`TruthSample`]).
 //!
+//! ```no_run
+//! use std::io::{Read, Write};
+//! use std::time::Duration;
+//!
+//! let mock = pum_device_mock::start(pum_device_mock::MockConfig::default())?;
+//! let mut port = serialport::new(mock.serial_path().to_string_lossy(), 115_200)
+//!     .timeout(Duration::from_secs(1))
+//!     .open()?;
+//! port.write_all(b"*IDN?\n")?;
+//! let mut answer = [0u8; 80];
+//! let n = port.read(&mut answer)?;
+//! assert!(String::from_utf8_lossy(&answer[..n]).contains("C-867.160"));
+//! println!("CAN: --can {}", mock.can_spec());
+//! let stats = mock.shutdown();
+//! assert_eq!(stats.command_count("*IDN?"), 1);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
-//! use pum_device_mock::plant::{Plant, PlantProfile};
 //!
-//! let mut plant = Plant::new(PlantProfile::m663());
-//! for _ in 0..100 {
-//!     plant.step(2.0); // 2 V for 100 ms: well past the 1 V breakaway
-//! }
-//! assert!(plant.encoder_counts() > 0);
-//! ```
+//! The same from a shell: `cargo run -p pum-device-mock --bin pum-mock -- --help`.
 
+pub mod clock;
+pub mod config;
+mod controller;
+pub mod error;
+pub mod fault;
+mod fault_schedule;
+mod handle;
+pub mod link;
+mod nodes;
 pub mod plant;
+mod rig;
+mod rng;
+pub mod scenario;
+pub mod sensors;
 pub mod stage;
+pub mod stats;
+mod transport;
+mod travel;
+pub mod truth;
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Condvar, Mutex};
+use std::time::{Duration, Instant};
+
+pub use config::{CanTransport, ConfigParseError, Link, MockConfig, Mode};
+pub use controller::server::{INTERCHARACTER_TIMEOUT, REBOOT_TIME};
+pub use error::MockError;
+pub use fault::{Fault, FaultError, FaultTime, NodeSelect};
+pub use handle::MockHandle;
+pub use nodes::bus::HEARTBEAT_PERIOD;
+pub use plant::{MembraneParams, PlantProfile};
+pub use scenario::Scenario;
+pub use stats::MockStats;
+pub use truth::TruthSample;
+
+use handle::Closer;
+use nodes::bus::Bus;
+use rig::{Rig, Shared};
+use transport::pty::Pty;
+use transport::slcan_adapter::SlcanAdapter;
+use transport::socketcan::SocketCanPort;
+
+/// The background tick: wall following, paused lockstep streams, `pty-close`/`can-close`.
+const TICK: Duration = Duration::from_millis(1);
+
+/// Starts a mock: the box on a pty, the nodes on an slcan pty or a CAN interface, every part on
+/// its own threads in this process. Fails with a message that names what is wrong (a config
+/// value, a symlink path that is taken, a kernel without CAN).
+pub fn start(config: MockConfig) -> Result<MockHandle, MockError> {
+    config.validate()?;
+    let start = Instant::now();
+    let rig = Rig::new(&config, start)?;
+    let shared = Arc::new(Shared {
+        rig: Mutex::new(rig),
+        drive_arrived: Condvar::new(),
+        shutdown: AtomicBool::new(false),
+    });
+    let mut handle = MockHandle {
+        shared: shared.clone(),
+        serial_path: Default::default(),
+        serial_pty: Default::default(),
+        can_spec: String::new(),
+        can_pty: None,
+        mode: config.mode,
+        link: config.link,
+        threads: Vec::new(),
+        closers: Vec::new(),
+        stopped: false,
+    };
+    match launch(&mut handle, &shared, &config) {
+        Ok(()) => Ok(handle),
+        Err(e) => {
+            handle.stop();
+            Err(e)
+        }
+    }
+}
+
+fn launch(
+    handle: &mut MockHandle,
+    shared: &Arc<Shared>,
+    config: &MockConfig,
+) -> Result<(), MockError> {
+    use controller::server::spawn_named;
+
+    let gcs = Pty::open("GCS serial line", config.serial_link.as_deref())?;
+    handle.serial_path = gcs.host_path();
+    handle.serial_pty = gcs.slave_path().to_owned();
+    let gcs_closer = Closer::Pty(gcs.closer());
+    handle.closers.push(gcs_closer.clone());
+    handle
+        .threads
+        .extend(controller::server::spawn(shared.clone(), gcs, config.link)?);
+
+    let (bus, can_closer) = match &config.can {
+        CanTransport::Slcan { link } => {
+            let pty = Pty::open("slcan adapter", link.as_deref())?;
+            handle.can_spec = format!("slcan:{}", pty.host_path().display());
+            handle.can_pty = Some(pty.slave_path().to_owned());
+            let closer = pty.closer();
+            let adapter = Arc::new(SlcanAdapter::new(
+                pty.master("slcan adapter")?,
+                closer.clone(),
+                config.slcan_transmit_ack,
+            ));
+            let rx_port = pty.master("slcan adapter")?;
+            drop(pty);
+            let (bus, delay_thread) = Bus::start(shared.clone(), adapter.clone())?;
+            handle.threads.push(delay_thread);
+            let (s, b) = (shared.clone(), bus.clone());
+            handle.threads.push(spawn_named("slcan-adapter", move || {
+                adapter.run(&s, &b, rx_port)
+            })?);
+            (bus, Closer::Pty(closer))
+        }
+        CanTransport::SocketCan { iface } => {
+            let port = Arc::new(SocketCanPort::open(iface)?);
+            handle.can_spec = format!("socketcan:{iface}");
+            let (bus, delay_thread) = Bus::start(shared.clone(), port.clone())?;
+            handle.threads.push(delay_thread);
+            let (s, b, p) = (shared.clone(), bus.clone(), port.clone());
+            handle
+                .threads
+                .push(spawn_named("socketcan-nodes", move || p.run(&s, &b))?);
+            (bus, Closer::Socket(port))
+        }
+    };
+    handle.closers.push(can_closer.clone());
+    bus.power_up();
+    {
+        let b = bus.clone();
+        handle
+            .threads
+            .push(spawn_named("heartbeat", move || b.heartbeat_loop())?);
+    }
+    let s = shared.clone();
+    handle.threads.push(spawn_named("stage-tick", move || {
+        while !s.shutdown.load(Ordering::Relaxed) {
+            let actions = s.lock().tick(Instant::now());
+            if actions.close_gcs {
+                gcs_closer.close();
+            }
+            if actions.close_can {
+                can_closer.close();
+            }
+            std::thread::sleep(TICK);
+        }
+    })?);
+    Ok(())
+}
