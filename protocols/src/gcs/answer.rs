@@ -206,7 +206,8 @@ pub fn axis_value<T: AnswerValue>(answer: &[u8], axis: Axis) -> Result<T, Answer
 
 /// Parses a parameter answer (`1 0x9=32767`, one line per item). With `expected` non-empty
 /// the lines must answer exactly those (axis, parameter) pairs in that order; with it empty
-/// (`SPA?` for all) any are taken, up to [`MAX_AXES`] lines.
+/// any are taken, up to [`MAX_AXES`] lines (for `SPA?` of all parameters use
+/// [`all_param_values`]).
 #[allow(clippy::type_complexity)]
 pub fn param_values<T: AnswerValue>(
     answer: &[u8],
@@ -225,18 +226,7 @@ pub fn param_values<T: AnswerValue>(
     }
     let mut out = ArrayVec::new();
     for (i, line) in raw_lines(answer).enumerate() {
-        let line = strip_daisy_chain_prefix(line);
-        let malformed = || AnswerError::Malformed {
-            expected: "axis 0xID=value",
-            text: Snippet::new(line),
-        };
-        let space = line.iter().position(|&b| b == b' ').ok_or_else(malformed)?;
-        let axis = Axis::from_bytes(&line[..space]).ok_or(AnswerError::InvalidAxis {
-            text: Snippet::new(&line[..space]),
-        })?;
-        let rest = &line[space + 1..];
-        let eq = rest.iter().position(|&b| b == b'=').ok_or_else(malformed)?;
-        let param = parse_param_id(&rest[..eq]).ok_or_else(malformed)?;
+        let (axis, param, value) = param_line::<T>(line)?;
         if let Some(&(want_axis, want_param)) = expected.get(i) {
             if want_axis != axis {
                 return Err(AnswerError::WrongAxis {
@@ -251,9 +241,33 @@ pub fn param_values<T: AnswerValue>(
                 });
             }
         }
-        out.push((axis, param, T::from_answer(&rest[eq + 1..])?));
+        out.push((axis, param, value));
     }
     Ok(out)
+}
+
+/// Parses the answer to `SPA?` without arguments: every parameter of every axis, one
+/// `axis 0xID=value` line each (a real box lists dozens, more than [`param_values`] holds).
+/// Allocates: a setup-time query.
+pub fn all_param_values<T: AnswerValue>(answer: &[u8]) -> Result<Vec<(Axis, u32, T)>, AnswerError> {
+    raw_lines(nonempty(answer)?).map(param_line::<T>).collect()
+}
+
+/// One `axis 0xID=value` line (daisy-chain prefix allowed).
+fn param_line<T: AnswerValue>(line: &[u8]) -> Result<(Axis, u32, T), AnswerError> {
+    let line = strip_daisy_chain_prefix(line);
+    let malformed = || AnswerError::Malformed {
+        expected: "axis 0xID=value",
+        text: Snippet::new(line),
+    };
+    let space = line.iter().position(|&b| b == b' ').ok_or_else(malformed)?;
+    let axis = Axis::from_bytes(&line[..space]).ok_or(AnswerError::InvalidAxis {
+        text: Snippet::new(&line[..space]),
+    })?;
+    let rest = &line[space + 1..];
+    let eq = rest.iter().position(|&b| b == b'=').ok_or_else(malformed)?;
+    let param = parse_param_id(&rest[..eq]).ok_or_else(malformed)?;
+    Ok((axis, param, T::from_answer(&rest[eq + 1..])?))
 }
 
 /// Parses a one-parameter answer (`1 0x9=32767`).
@@ -433,6 +447,27 @@ pub fn gcs_array(answer: &[u8]) -> Result<GcsArray, AnswerError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn all_parameters_of_a_box_are_more_than_eight_lines() {
+        let mut text = Vec::new();
+        for id in 1..=26u32 {
+            text.extend_from_slice(format!("1 0x{id:x}={}", id * 10).as_bytes());
+            text.extend_from_slice(if id < 26 { b" \n" } else { b"\n" });
+        }
+        let answer = text.strip_suffix(b"\n").unwrap();
+        assert_eq!(
+            param_values::<i64>(answer, &[]),
+            Err(AnswerError::TooManyLines { max: MAX_AXES })
+        );
+        let all = all_param_values::<i64>(answer).unwrap();
+        assert_eq!(all.len(), 26);
+        assert_eq!(all[8], (Axis::ONE, 9, 90));
+        assert!(matches!(
+            all_param_values::<i64>(b"1 0x9=3 \n1 9"),
+            Err(AnswerError::Malformed { .. })
+        ));
+    }
 
     #[test]
     fn per_axis_checks_axes_and_count() {
