@@ -1,5 +1,6 @@
 //! `pum-bridge surgery` as the real binary: `--check` on the default procedure, `--json`, a
-//! malformed file, the live-run arguments that have no runtime yet, and `--simulate`.
+//! malformed file, a live run without its run folder, and `--simulate`. (The live run itself:
+//! tests/surgery_live_*.rs.)
 
 use std::path::Path;
 use std::process::{Command, Output};
@@ -129,7 +130,7 @@ fn a_missing_file_exits_2() {
 }
 
 #[test]
-fn live_runs_are_refused_until_the_runtime_exists() {
+fn a_live_run_without_a_run_folder_is_refused() {
     assert!(Path::new(ROOT).join("scripts/vta-surgery.toml").exists());
     let out = surgery(&[
         "--procedure",
@@ -141,7 +142,7 @@ fn live_runs_are_refused_until_the_runtime_exists() {
     ]);
     let stderr = text(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{stderr}");
-    assert!(stderr.contains("live runs are not built yet"), "{stderr}");
+    assert!(stderr.contains("a live run needs --out"), "{stderr}");
     let out = surgery(&["--procedure", "scripts/vta-surgery.toml"]);
     assert_eq!(out.status.code(), Some(2));
     assert!(text(&out.stderr).contains("--check"));

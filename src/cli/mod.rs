@@ -7,9 +7,11 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+pub mod demo;
 pub mod paper;
 pub mod probe;
 pub mod surgery;
+pub mod track;
 
 /// What a subcommand returns when it cannot do its job: the message says what is wrong.
 pub type CliResult = Result<ExitCode, Box<dyn std::error::Error + Send + Sync>>;
@@ -25,21 +27,30 @@ pub struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// The main job, on the mock (no hardware, no setup): the paper's experiments on the full
+    /// stack beside the in-process simulation, and the ventilation-tube procedure.
+    Demo(demo::DemoArgs),
     /// The paper's experiments in simulation: Tables 2 and 3, convergence, triangle bound.
     Paper(paper::PaperArgs),
     /// Is everything there? Reports the box, the sensors (one second at 1 kHz SYNC) and the
     /// link budget; exit 0 only when the box and both sensors answer.
     Probe(probe::ProbeArgs),
-    /// A surgical procedure: `--check` validates the file and prints its plan (no hardware).
+    /// A surgical procedure: `--check` validates the file and prints its plan (no hardware);
+    /// with `--port` and `--can` it runs live and writes the run folder.
     Surgery(surgery::SurgeryArgs),
+    /// One tracking experiment on the real stack (box, sensors, the law at the cycle rate),
+    /// written to a run folder.
+    Track(track::TrackArgs),
 }
 
 /// Runs one subcommand (one match arm per subcommand module).
 fn run(command: Command) -> CliResult {
     match command {
+        Command::Demo(args) => demo::run(args),
         Command::Paper(args) => paper::run(args),
         Command::Probe(args) => probe::run(args),
         Command::Surgery(args) => surgery::run(args),
+        Command::Track(args) => track::run(args),
     }
 }
 

@@ -3,8 +3,13 @@
 //! it offline in closed loop on the mock's plant and membrane and prints the surgery report.
 //!
 //! Exit status: 0 for a valid file (and, with `--simulate`, a completed run); 1 when the
-//! simulated run aborts; 2 with the message (file, line, key) for an invalid file. The live run
-//! (`--port … --can …`) belongs to the cycle runtime; its arguments are accepted here already.
+//! simulated run aborts; 2 with the message (file, line, key) for an invalid file.
+//!
+//! Live (`--procedure FILE --port PATH --can SPEC --out DIR`): the cycle runtime with the
+//! sequencer as the reference source, its triggers and aborts evaluated on every sample, the
+//! runtime's own safety on top, the on_abort sequence executed by
+//! [`crate::surgery::AbortSequence`], and the run folder with the per-phase report. Exit 0
+//! completed, 1 aborted or failed, 2 bad input.
 
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -45,25 +50,43 @@ pub struct SurgeryArgs {
     /// With --simulate: the force at which the membrane tears (N); `none`: it never tears.
     #[arg(long, default_value = "0.12", value_name = "N|none", value_parser = parse_tear, requires = "simulate")]
     pub tear_force_n: TearForce,
-    /// Live run (not built yet): the C-867's serial port, e.g. /dev/ttyUSB0.
+    /// Live run: the C-867's serial port, e.g. /dev/ttyUSB0.
     #[arg(long, value_name = "PATH")]
     pub port: Option<PathBuf>,
-    /// Live run (not built yet): RS-232 baud rate.
-    #[arg(long, value_name = "BAUD")]
+    /// Live run: the RS-232 baud set on the box (default 115200).
+    #[arg(long, value_name = "BAUD", conflicts_with = "link")]
     pub baud: Option<u32>,
-    /// Live run (not built yet): the serial link, `usb` or `rs232`.
-    #[arg(long, value_name = "usb|rs232")]
-    pub link: Option<String>,
-    /// Live run (not built yet): the CAN input, `socketcan:can0` or `slcan:/dev/ttyACM0`.
+    /// Live run: the serial link, `usb` or `rs232:BAUD`.
+    #[arg(long, value_name = "usb|rs232:BAUD")]
+    pub link: Option<crate::gcs::SerialLink>,
+    /// Live run: the CAN input, `socketcan:can0` or `slcan:/dev/ttyACM0`.
     #[arg(long, value_name = "SPEC")]
-    pub can: Option<String>,
-    /// Live run (not built yet): the control law (itsmaibc, pid_eso, aibc_eso, pidsmc_eso).
-    #[arg(long, value_name = "LAW")]
-    pub controller: Option<String>,
-    /// Live run (not built yet): the gain set, `paper` or `stable`.
-    #[arg(long, value_name = "SET")]
-    pub gains: Option<String>,
-    /// Live run (not built yet): the run folder to write.
+    pub can: Option<crate::can::CanSpec>,
+    /// Live run: the control law (itsmaibc, pid_eso, aibc_eso, pidsmc_eso).
+    #[arg(long, value_name = "LAW", default_value = "itsmaibc")]
+    pub controller: crate::control::LawKind,
+    /// Live run: the gain set, `paper` or `stable`.
+    #[arg(long, value_name = "SET", default_value = "stable")]
+    pub gains: crate::control::GainSet,
+    /// Live run: `realtime` (a real box) or `free` (a lockstep mock only).
+    #[arg(long, value_name = "realtime|free", default_value = "realtime")]
+    pub pace: crate::runtime::Pace,
+    /// Live run: delay compensation, `auto`, `off` or a number of samples.
+    #[arg(long, value_name = "auto|off|SAMPLES", default_value = "auto")]
+    pub compensate: crate::sim::Compensation,
+    /// Live run: cycle rate, Hz.
+    #[arg(long, value_name = "HZ", default_value_t = 1000.0)]
+    pub rate: f64,
+    /// Live run: run even if the link budget refuses the rate.
+    #[arg(long)]
+    pub force_rate: bool,
+    /// Live run: SCHED_FIFO priority (1–99) for the cycle thread.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(i32).range(1..=99))]
+    pub rt_priority: Option<i32>,
+    /// Live run: lock the process's memory (mlockall).
+    #[arg(long)]
+    pub lock_memory: bool,
+    /// Live run: the run folder to write.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
 }
@@ -90,14 +113,56 @@ impl SurgeryArgs {
             ("--baud", self.baud.is_some()),
             ("--link", self.link.is_some()),
             ("--can", self.can.is_some()),
-            ("--controller", self.controller.is_some()),
-            ("--gains", self.gains.is_some()),
             ("--out", self.out.is_some()),
         ]
         .into_iter()
         .filter_map(|(name, given)| given.then_some(name))
         .collect()
     }
+}
+
+/// The live run: the procedure through the cycle runtime, into the run folder.
+fn run_live(args: SurgeryArgs) -> CliResult {
+    let (Some(port), Some(can), Some(out)) =
+        (args.port.clone(), args.can.clone(), args.out.clone())
+    else {
+        let missing: Vec<&str> = [
+            ("--port", args.port.is_none()),
+            ("--can", args.can.is_none()),
+            ("--out", args.out.is_none()),
+        ]
+        .into_iter()
+        .filter_map(|(n, m)| m.then_some(n))
+        .collect();
+        return Err(format!("a live run needs {}", missing.join(", ")).into());
+    };
+    if let Err(e) = crate::runtime::interrupt::install_handler() {
+        log::warn!("{e}");
+    }
+    let procedure = Procedure::from_path(&args.procedure)?;
+    let link = super::track::LinkArgs {
+        port,
+        baud: args.baud,
+        link: args.link,
+        can,
+        controller: args.controller,
+        gains: args.gains,
+        rate: args.rate,
+        compensate: args.compensate,
+        pace: args.pace,
+        force_rate: args.force_rate,
+        rt_priority: args.rt_priority,
+        lock_memory: args.lock_memory,
+        naive_baseline_s: 2.0,
+        max_consecutive_misses: 1,
+    };
+    let title = format!(
+        "surgery {} ({}, {} gains)",
+        procedure.name, args.controller, args.gains
+    );
+    let spec = link.spec(crate::runtime::MotionSpec::Surgery(Box::new(procedure)))?;
+    let outcome = crate::runtime::job::run_to_folder(&spec, &out, &title, None, None)?;
+    super::track::finish(&outcome)
 }
 
 /// Checks the procedure (and simulates it), or refuses a live run.
@@ -107,11 +172,11 @@ pub fn run(args: SurgeryArgs) -> CliResult {
         if live.is_empty() {
             return Err(
                 "nothing to do: --check validates the procedure and prints its plan \
-                        (a live run takes --port and --can)"
+                        (a live run takes --port, --can and --out)"
                     .into(),
             );
         }
-        return Err(format!("live runs are not built yet ({} given)", live.join(", ")).into());
+        return run_live(args);
     }
     if !live.is_empty() {
         log::warn!("{} ignored: --check touches no hardware", live.join(", "));

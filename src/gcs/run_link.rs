@@ -236,6 +236,8 @@ fn add(counter: &AtomicU64, n: u64) {
 #[derive(Debug, Clone, Copy)]
 enum Urgent {
     EmergencyStop,
+    /// Drive values are written again after an emergency stop (a controlled retract).
+    Resume,
     Shutdown,
 }
 
@@ -270,6 +272,14 @@ impl DriveHandle {
     /// Writes `#24` ahead of anything queued.
     pub fn emergency_stop(&self) -> Result<(), DriveRefused> {
         self.send(DriveCommand::EmergencyStop)
+    }
+
+    /// Lets drive values through again after an emergency stop, for a motion the caller has
+    /// decided is safe (the surgery's on_abort retract after `#24`). Writes nothing itself.
+    pub fn resume_after_stop(&self) -> Result<(), DriveRefused> {
+        self.urgent
+            .try_send(Urgent::Resume)
+            .map_err(|e| refusal(&e, self.capacity))
     }
 
     /// Queues any command (an emergency stop goes ahead of the queue).
@@ -519,6 +529,10 @@ impl Writer {
                     Ok(Urgent::EmergencyStop) => {
                         stopped = true;
                         self.write_emergency_stop()
+                    }
+                    Ok(Urgent::Resume) => {
+                        stopped = false;
+                        Flow::Continue
                     }
                     Ok(Urgent::Shutdown) | Err(_) => Flow::End,
                 },

@@ -3,8 +3,11 @@
 //! the drive over the window after the first reference period; [`plot`] draws SVG and PNG line
 //! plots with an embedded font.
 
+pub mod markdown;
 pub mod metrics;
 pub mod plot;
+pub mod run_plots;
+pub mod run_report;
 
 pub use metrics::{MetricSample, MetricsAccumulator, RunMetrics};
 pub use plot::{PlotError, PlotFiles, Series, plot_series};

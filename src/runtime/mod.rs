@@ -1,5 +1,40 @@
 //! The 1 kHz cycle over the real stack: SYNC, both samples, the law, the drive write, the record.
+//!
+//! - [`session::run`]: a whole run — [`setup::connect`] (link budget, box, sensors with both
+//!   heartbeats, the first samples), [`setup::prepare_motion`] (travel limits, servo off,
+//!   output 0, `ERR?` = 0, the law around the start position, the run link), the cycles
+//!   ([`MotionRun`]), and [`shutdown::finish`] (`#24` after a fault, output 0, `ERR?`, NMT stop).
+//! - [`MotionRun::run_cycle`] (in [`cycle`]): one cycle, top to bottom, allocation-free.
+//! - [`Pace`]: `realtime` (absolute deadlines, [`deadline::DeadlineClock`]) or `free` (a
+//!   lockstep mock: the next SYNC as soon as the drive is handed over).
+//! - [`StopReason`] ([`stop_reason`]): why a run stopped, and how many cycles each fault takes to
+//!   stop the motor; [`sample_guard`]: the hold-once rule, fault flags, the position window.
+//! - [`timing_figures`]: jitter, latency, samples, queue depth, bus load, the naive-sleep
+//!   baseline; [`timing`]: the fixed-memory histograms; [`realtime`]: SCHED_FIFO / mlockall.
+//! - [`interrupt`]: Ctrl-C as a counter the cycle reads.
 
+pub mod cycle;
 pub mod deadline;
+mod error;
+pub mod interrupt;
+pub mod job;
+mod pace;
 pub mod realtime;
+pub mod run_result;
+mod run_spec;
+pub mod sample_guard;
+pub mod session;
+pub mod setup;
+pub mod shutdown;
+pub mod stop_reason;
 pub mod timing;
+pub mod timing_figures;
+
+pub use cycle::{Flow, MotionRun};
+pub use error::RuntimeError;
+pub use pace::Pace;
+pub use run_result::{CompensationReport, RunResult, ShutdownReport, StopRecord, SurgeryRun};
+pub use run_spec::{MotionSpec, RunSpec, SafetyConfig, TrackSpec, Wave};
+pub use session::run;
+pub use stop_reason::StopReason;
+pub use timing_figures::RunTiming;

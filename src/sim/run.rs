@@ -126,6 +126,16 @@ pub struct SimRun {
     /// Where the law's model is linearised (mm). 0 for the simulated plants: their spring k·x is
     /// centred at x = 0, where (47) was identified. A real run uses its start position.
     pub origin_mm: f64,
+    /// The stage coordinate of the plant's x = 0 (mm); 0 (default): the run is in plant
+    /// coordinates. The mock reports stage = x + its start position (9.0 mm) and its encoder node
+    /// sends stage counts, which the bridge decodes as counts / 10⁴ and then works relative to its
+    /// origin. With this set (to the mock's start), the simulated encoder is read the same way —
+    /// round(x / 0.1 µm) plus the start's counts, decoded by `counts_to_mm` — so a run with the
+    /// reference and the origin in stage coordinates does the runtime's arithmetic to the last bit
+    /// (in plant coordinates the two differ in the last bit: counts × 10⁻⁴ against
+    /// (counts + 90000) / 10⁴ − 9, enough to flip an SMO rounding now and then). For the mock's
+    /// plant profiles only; the nominal plant ignores it.
+    pub stage_zero_mm: f64,
     /// |e| above this (or a NaN) stops the run as diverged (mm).
     pub divergence_mm: f64,
     /// Start of the metrics window (s); `None` = after the first reference period (see
@@ -147,6 +157,7 @@ impl SimRun {
             plant: PlantModel::m663(),
             initial_error_mm: 0.0,
             origin_mm: 0.0,
+            stage_zero_mm: 0.0,
             divergence_mm: DEFAULT_DIVERGENCE_MM,
             metrics_window_start_s: None,
         }

@@ -2,6 +2,7 @@
 
 use pum_device_mock::plant::Plant;
 use pum_device_mock::stage::DrivenStage;
+use pum_protocols::can::units::counts_to_mm;
 use pum_protocols::gcs::drive::volts_from_smo;
 
 use super::{NominalStage, PlantModel, SimError, SimResult, SimRun, TraceRow};
@@ -36,6 +37,33 @@ impl Stage for DrivenStage {
     #[inline]
     fn schedule(&mut self, at_s: f64, volts: f64) -> Result<(), SimError> {
         DrivenStage::schedule(self, at_s, volts).map_err(SimError::Stage)
+    }
+}
+
+/// A [`DrivenStage`] read in stage coordinates: the plant's x = 0 sits at `zero_mm`, and the
+/// encoder is read as the mock's node sends it and the bridge decodes it.
+struct StageCoordinates {
+    stage: DrivenStage,
+    zero_mm: f64,
+    zero_counts: i32,
+}
+
+impl Stage for StageCoordinates {
+    #[inline]
+    fn advance_to(&mut self, t_s: f64) {
+        self.stage.advance_to(t_s);
+    }
+    #[inline]
+    fn measured_mm(&self) -> f64 {
+        counts_to_mm(self.stage.plant().encoder_counts() + self.zero_counts)
+    }
+    #[inline]
+    fn true_mm(&self) -> f64 {
+        self.stage.plant().state().x_mm + self.zero_mm
+    }
+    #[inline]
+    fn schedule(&mut self, at_s: f64, volts: f64) -> Result<(), SimError> {
+        self.stage.schedule(at_s, volts).map_err(SimError::Stage)
     }
 }
 
@@ -81,6 +109,21 @@ pub fn simulate(run: &SimRun) -> Result<SimResult, SimError> {
         }
     );
     let outcome = match &run.plant {
+        PlantModel::Profile(profile) if run.stage_zero_mm != 0.0 => {
+            let mut plant = Plant::new(profile.clone());
+            let x0_plant_mm = x0_mm - run.stage_zero_mm;
+            if x0_plant_mm != 0.0 {
+                plant.set_position_mm(x0_plant_mm);
+            }
+            let resolution_mm = profile.encoder.resolution_um * 1e-3;
+            let mut stage = StageCoordinates {
+                stage: DrivenStage::new(plant),
+                zero_mm: run.stage_zero_mm,
+                // As the mock counts its start position.
+                zero_counts: (run.stage_zero_mm / resolution_mm).round() as i32,
+            };
+            run_loop(run, steps, &mut cycle, &mut stage)?
+        }
         PlantModel::Profile(profile) => {
             let mut plant = Plant::new(profile.clone());
             if x0_mm != 0.0 {
@@ -125,6 +168,7 @@ fn validate(run: &SimRun) -> Result<u64, SimError> {
     for (parameter, value) in [
         ("initial_error_mm", run.initial_error_mm),
         ("origin_mm", run.origin_mm),
+        ("stage_zero_mm", run.stage_zero_mm),
     ] {
         if !value.is_finite() {
             return Err(SimError::NotFinite { parameter, value });

@@ -151,6 +151,7 @@
 //! `scripts/vta-surgery.toml` is the default ventilation-tube procedure, meaningful on the mock's
 //! membrane defaults (contact 1 mm ahead of the start, 0.3 N/mm, tear at 0.12 N).
 
+pub mod abort_sequence;
 pub mod error;
 pub mod event;
 mod load;
@@ -163,6 +164,7 @@ mod table_reader;
 pub mod trajectory;
 mod trigger;
 
+pub use abort_sequence::{AbortSequence, AbortStep};
 pub use error::{Problem, ProcedureError, Scope, ValidationError};
 pub use event::{AbortReason, Events, RuntimeAbort, Sensor, SequencerEvent};
 pub use plan::{Interval, Plan, StepPlan};

@@ -17,6 +17,7 @@ use pum_device_mock::plant::{MembraneParams, Plant, PlantProfile};
 use pum_device_mock::stage::{DrivenStage, StageError};
 use pum_protocols::can::units::{micronewtons_to_n, n_to_micronewtons_saturating};
 
+use super::abort_sequence::{AbortSequence, AbortStep};
 use super::event::SequencerEvent;
 use super::procedure::{AbortAction, Procedure};
 use super::report::{ReportError, SurgeryReport};
@@ -128,16 +129,6 @@ pub enum OfflineError {
     },
 }
 
-/// Where the on_abort execution stands.
-enum Drive {
-    /// The law drives the reference.
-    Law,
-    /// on_abort action `next` is due (the drive is 0), after `wait_until_s`.
-    OnAbort { next: usize, wait_until_s: f64 },
-    /// Nothing more to do: drive 0.
-    Off,
-}
-
 /// Runs `procedure` on `rig` to its end. `tamper` may change what the sequencer sees at each
 /// sample (sensor loss, a stuck reading) — the law still gets the encoder as the runtime would
 /// (the last valid position when a reading is lost).
@@ -178,7 +169,7 @@ pub fn run_offline(
     let mut events = Vec::new();
     let mut actions = Vec::new();
     let mut retract_refused = None;
-    let mut drive = Drive::Law;
+    let mut on_abort = AbortSequence::new();
     let mut law_position_mm = rig.start_mm;
     for k in 0..=max_k {
         let t_s = sequencer.time_of(k);
@@ -196,51 +187,28 @@ pub fn run_offline(
         for event in sequencer.observe(k, view) {
             events.push(event);
             if matches!(event, SequencerEvent::Aborted { .. }) {
-                drive = Drive::OnAbort {
-                    next: 0,
-                    wait_until_s: t_s,
-                };
+                on_abort.start(t_s);
             }
         }
-        // on_abort, as the runtime executes it.
-        while let Drive::OnAbort { next, wait_until_s } = drive {
-            if t_s < wait_until_s - 1e-9 {
-                break;
-            }
-            let Some(&action) = procedure.on_abort.actions.get(next) else {
-                drive = Drive::Off;
-                break;
-            };
-            actions.push((t_s, action));
-            drive = Drive::OnAbort {
-                next: next + 1,
-                wait_until_s: t_s,
-            };
-            match action {
-                AbortAction::OutputZero | AbortAction::StopAll => {}
-                AbortAction::Hold { duration_s } => {
-                    drive = Drive::OnAbort {
-                        next: next + 1,
-                        wait_until_s: t_s + duration_s,
-                    };
+        // on_abort, as the runtime executes it (output 0 and `#24` are the same offline: the
+        // drive stays 0).
+        on_abort.advance(
+            t_s,
+            &procedure.on_abort.actions,
+            &mut sequencer,
+            |step| match step {
+                AbortStep::Action { t_s, action } => actions.push((t_s, action)),
+                AbortStep::RetractStarted(event) => {
+                    events.push(event);
+                    cycle.reset();
                 }
-                AbortAction::Retract { .. } => match sequencer.begin_retract(t_s) {
-                    Ok(event) => {
-                        events.push(event);
-                        cycle.reset();
-                        drive = Drive::Law;
-                    }
-                    Err(e) => {
-                        retract_refused = Some(e);
-                        drive = Drive::Off;
-                    }
-                },
-            }
-        }
+                AbortStep::RetractRefused(e) => retract_refused = Some(e),
+            },
+        );
         if view.encoder_ok {
             law_position_mm = view.position_mm;
         }
-        let driving = matches!(drive, Drive::Law)
+        let driving = on_abort.law_drives()
             && matches!(
                 sequencer.status(),
                 Status::Running { .. }
@@ -274,12 +242,12 @@ pub fn run_offline(
             volts,
             step: sequencer.current_step(),
         });
-        let done = sequencer.is_finished() || matches!(drive, Drive::Off);
+        let done = sequencer.is_finished() || on_abort.is_off();
         if done {
             break;
         }
     }
-    if !(sequencer.is_finished() || matches!(drive, Drive::Off)) {
+    if !(sequencer.is_finished() || on_abort.is_off()) {
         return Err(OfflineError::DidNotFinish {
             limit_s,
             status: sequencer.status(),

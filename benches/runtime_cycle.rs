@@ -1,0 +1,144 @@
+//! The runtime's hot paths.
+//!
+//! - `runtime/full_stack_cycle_lockstep`: one whole cycle over the real stack — SYNC over the
+//!   slcan pty, both TPDOs from the in-process mock's nodes, the sample rules, ITSMAIBC, the
+//!   `SMO` handed to the writer, the link events, the record to the recorder — in free pace
+//!   against the lockstep mock (which waits for each drive value): the rate a lockstep run
+//!   (the demo, CI) goes at.
+//! - `runtime/sample_guard_and_law`: the cycle's own computation without I/O.
+//! - `record/trace_row`: the recorder's cost per cycle record (one CSV row).
+//!
+//! `cargo bench -p pum-bridge --bench runtime_cycle -- --warm-up-time 1 --measurement-time 3`
+
+use std::hint::black_box;
+use std::time::{Duration, Instant};
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use pum_bridge::can::{CanSpec, CycleSamples, EncoderReading, ForceReading};
+use pum_bridge::control::{ClosedLoop, ControllerConfig, GainSet, LawKind};
+use pum_bridge::gcs::SerialLink;
+use pum_bridge::record::{CycleRecord, Recorder, RecorderConfig, RunFolder, SampleStatus};
+use pum_bridge::reference::Sine;
+use pum_bridge::runtime::realtime::RealtimeRequest;
+use pum_bridge::runtime::sample_guard::SampleGuard;
+use pum_bridge::runtime::setup::{connect, prepare_motion};
+use pum_bridge::runtime::shutdown::finish;
+use pum_bridge::runtime::{Flow, MotionSpec, Pace, RunSpec, SafetyConfig, TrackSpec, Wave};
+use pum_bridge::sim::Compensation;
+use pum_device_mock::MockConfig;
+use pum_protocols::can::{EncoderStatus, ForceStatus, SyncCounter};
+
+fn bench_full_stack(c: &mut Criterion) {
+    let mock = pum_device_mock::start(MockConfig::default()).expect("mock");
+    let spec = RunSpec {
+        port: mock.serial_path().to_owned(),
+        link: SerialLink::Usb,
+        can: mock.can_spec().parse::<CanSpec>().unwrap(),
+        rate_hz: 1000.0,
+        pace: Pace::Free,
+        compensate: Compensation::Auto,
+        force_rate: false,
+        realtime: RealtimeRequest::NONE,
+        law: LawKind::Itsmaibc,
+        gains: GainSet::Stable,
+        motion: MotionSpec::Track(TrackSpec {
+            wave: Wave::Sine,
+            amplitude_mm: 2.0,
+            frequency_hz: 5.0,
+            duration_s: 3600.0,
+        }),
+        safety: SafetyConfig::default(),
+        naive_baseline: Duration::ZERO,
+        heartbeat_wait: Duration::from_secs(1),
+    };
+    let tmp = tempfile::tempdir().unwrap();
+    let folder = RunFolder::create(tmp.path()).unwrap();
+    let (recorder, links) = Recorder::start(
+        &folder,
+        RecorderConfig::new("slcan0", vec!["track".into(), "stopped".into()]),
+    )
+    .unwrap();
+    let connected = connect(&spec, &links).expect("connect");
+    let (mut motion, context) = prepare_motion(&spec, connected, &links).expect("prepare");
+    motion.start();
+    let mut group = c.benchmark_group("runtime");
+    group.bench_function("full_stack_cycle_lockstep", |b| {
+        b.iter_custom(|iters| {
+            let started = Instant::now();
+            for _ in 0..iters {
+                assert_eq!(motion.run_next_cycle(), Flow::Continue, "the run stopped");
+            }
+            started.elapsed()
+        })
+    });
+    group.finish();
+    let _ = finish(motion, context, &spec);
+    drop(links);
+    let _ = recorder.finish();
+}
+
+fn bench_compute(c: &mut Criterion) {
+    let config = ControllerConfig::new(LawKind::Itsmaibc, GainSet::Stable);
+    let mut cycle = ClosedLoop::new(&config, Sine::new(2.0, 5.0).into(), 9.0).unwrap();
+    let mut guard = SampleGuard::new(1, 9.0, 0.0, 6.0, 12.0);
+    let counter = SyncCounter::new(7).unwrap();
+    let now = Instant::now();
+    let mut k = 0u64;
+    c.bench_function("runtime/sample_guard_and_law", |b| {
+        b.iter(|| {
+            let y = 9.0 + 2.0 * (k as f64 * 0.0314).sin();
+            let samples = CycleSamples {
+                counter,
+                encoder: Some(EncoderReading {
+                    sync_counter: Some(counter),
+                    position_mm: y,
+                    counts: (y * 1e4) as i32,
+                    status: EncoderStatus::empty(),
+                    received_at: now,
+                }),
+                force: Some(ForceReading {
+                    sync_counter: Some(counter),
+                    force_n: 0.0,
+                    micronewtons: 0,
+                    status: ForceStatus::empty(),
+                    received_at: now,
+                }),
+            };
+            let (view, stop) = guard.take(black_box(&samples));
+            let out = cycle.step(k, view.position_mm);
+            k += 1;
+            black_box((out.smo, stop))
+        })
+    });
+    let record = CycleRecord {
+        cycle: 12_345,
+        t_s: 12.345,
+        sync_counter: 106,
+        reference_mm: 9.123_456_789,
+        position_mm: 9.1235,
+        force_n: 0.031_2,
+        error_mm: 4.321e-5,
+        u_volts: 1.234_567_8,
+        smo: 4045,
+        phase: 0,
+        encoder: SampleStatus::Ok,
+        force: SampleStatus::Ok,
+        sync_sent_us: 12_345_010,
+        samples_in_us: Some(12_345_230),
+        drive_queued_us: Some(12_345_250),
+        drive_written_us: Some(12_345_300),
+    };
+    let mut out = Vec::with_capacity(1 << 20);
+    c.bench_function("record/trace_row", |b| {
+        b.iter(|| {
+            if out.len() > (1 << 19) {
+                out.clear();
+            }
+            pum_bridge::record::trace_csv::write_row(&mut out, black_box(&record), "track")
+                .unwrap();
+        })
+    });
+}
+
+criterion_group!(benches, bench_full_stack, bench_compute);
+criterion_main!(benches);

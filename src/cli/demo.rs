@@ -1,0 +1,535 @@
+//! `pum-bridge demo`: the main job, with no hardware and no setup. Starts the mock in-process
+//! on a pty and an slcan pty (lockstep by default; `--realtime` for the mock's realtime mode and
+//! realtime pace), connects the bridge to them exactly as to a box — by path, through the same
+//! code as `track` ([`crate::runtime::job::run_to_folder`]) — and runs:
+//!
+//! - the paper's experiments: sine and triangle at 1, 5 and 10 Hz, 2 mm, all four controllers,
+//!   `stable` gains, 5 s each; every experiment on a fresh mock (a cold stage at rest at 9.0 mm,
+//!   as the in-process simulation starts), beside the in-process simulation of the same
+//!   configuration (`sim::simulate`) and the paper's figures;
+//! - the ventilation-tube procedure (`scripts/vta-surgery.toml`) on the mock's membrane.
+//!
+//! It writes `runs/<timestamp>/` (or `--out DIR`): a sub-folder per experiment with its trace,
+//! logs, plots and reports, and `report.md` / `report.json` at the top.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+use pum_device_mock::{MockConfig, Mode, Scenario};
+use serde_json::json;
+
+use super::CliResult;
+use crate::can::CanSpec;
+use crate::control::{DelaySamples, GainSet};
+use crate::gcs::SerialLink;
+use crate::paper::{PaperOptions, RunSpec as PaperCell, Wave as PaperWave, published};
+use crate::record::RunFolder;
+use crate::report::markdown::surgery_section;
+use crate::report::run_report::{relative, report_json, write_json};
+use crate::runtime::realtime::RealtimeRequest;
+use crate::runtime::{
+    MotionSpec, Pace, RunSpec, SafetyConfig, TrackSpec, Wave, interrupt, job::JobOutcome,
+    job::run_to_folder,
+};
+use crate::sim::{Compensation, simulate};
+use crate::surgery::Procedure;
+
+/// The default procedure, compiled in so the demo runs from any directory.
+const VTA_PROCEDURE: &str = include_str!("../../scripts/vta-surgery.toml");
+
+/// Arguments of `pum-bridge demo`.
+#[derive(Debug, Args)]
+pub struct DemoArgs {
+    /// The run folder (default `runs/<UTC timestamp>/`).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// The mock in its realtime mode and the bridge in realtime pace (wall-clock deadlines);
+    /// default: lockstep mock, free pace (deterministic, faster than real time).
+    #[arg(long)]
+    pub realtime: bool,
+    /// A short run for tests: two experiments of 1 s and the procedure.
+    #[arg(long, hide = true)]
+    pub quick: bool,
+    /// Only the experiments whose name contains this (e.g. `sine_5hz`).
+    #[arg(long, hide = true, value_name = "TEXT")]
+    pub only: Option<String>,
+    /// Length of each experiment, s.
+    #[arg(long, hide = true, default_value_t = crate::paper::DEFAULT_DURATION_S, value_name = "S")]
+    pub duration: f64,
+    /// Skip the procedure.
+    #[arg(long, hide = true)]
+    pub no_surgery: bool,
+    /// Lockstep: the mock applies each drive value this many samples after its sample; the
+    /// bridge compensates exactly that (`--compensate SAMPLES`) and the simulation runs the same
+    /// delay, compensated.
+    #[arg(long, default_value_t = 0.0, value_name = "SAMPLES")]
+    pub apply_delay: f64,
+}
+
+/// One experiment of the demo, done.
+struct Done {
+    cell: PaperCell,
+    outcome: JobOutcome,
+}
+
+/// Runs the demo.
+pub fn run(args: DemoArgs) -> CliResult {
+    if let Err(e) = interrupt::install_handler() {
+        log::warn!("{e}");
+    }
+    let started = Instant::now();
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| Path::new("runs").join(utc_timestamp()));
+    let top = RunFolder::create(&out)?;
+    let duration_s = if args.quick { 1.0 } else { args.duration };
+    if !(duration_s.is_finite() && duration_s > 0.0 && duration_s <= 120.0) {
+        return Err(format!("--duration {duration_s}: expected 0…120 s").into());
+    }
+    let mut cells = PaperCell::paper_set(crate::paper::published::PAPER_AMPLITUDE_MM);
+    if args.quick {
+        cells.retain(|c| {
+            let s = c.stem();
+            s == "sine_5hz_itsmaibc" || s == "triangle_5hz_pid_eso"
+        });
+    }
+    if let Some(only) = &args.only {
+        cells.retain(|c| c.stem().contains(only.as_str()));
+    }
+    let with_surgery = !args.no_surgery;
+    let total = cells.len() as u64 + u64::from(with_surgery);
+    let bar = ProgressBar::new(total);
+    bar.set_style(
+        ProgressStyle::with_template("{elapsed:>4} [{bar:30}] {pos}/{len} {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    let delay = DelaySamples::new(args.apply_delay)
+        .map_err(|e| format!("--apply-delay {}: {e}", args.apply_delay))?;
+    if args.realtime && !delay.is_zero() {
+        return Err("--apply-delay is a lockstep setting; it cannot go with --realtime".into());
+    }
+    let mode = if args.realtime {
+        Mode::Realtime
+    } else {
+        Mode::Lockstep {
+            apply_delay_samples: delay.samples(),
+        }
+    };
+    let compensate = if delay.is_zero() {
+        Compensation::Auto
+    } else {
+        Compensation::Samples(delay)
+    };
+    let pace = if args.realtime {
+        Pace::Realtime
+    } else {
+        Pace::Free
+    };
+    let options = PaperOptions {
+        duration_s,
+        delay,
+        compensation: Compensation::Auto,
+        ..PaperOptions::new(GainSet::Stable)
+    };
+    let mut done = Vec::new();
+    for cell in cells {
+        if interrupt::interrupts() > 0 {
+            break;
+        }
+        bar.set_message(cell.stem());
+        // The simulation of the same configuration, in the stage coordinates the full stack
+        // works in: the plant's zero at the mock's start, the reference and the law's origin
+        // around it (sim::SimRun::stage_zero_mm).
+        let start_mm = MockConfig::DEFAULT_START_POSITION_MM;
+        let wave = match cell.wave {
+            PaperWave::Sine => Wave::Sine,
+            PaperWave::Triangle => Wave::Triangle,
+        };
+        let sim = simulate(&crate::sim::SimRun {
+            reference: wave.reference(cell.amplitude_mm, cell.frequency_hz, start_mm),
+            origin_mm: start_mm,
+            stage_zero_mm: start_mm,
+            ..cell.sim_run(&options)
+        })?;
+        let mock = pum_device_mock::start(MockConfig {
+            mode,
+            ..MockConfig::default()
+        })?;
+        let spec = demo_spec(
+            &mock,
+            pace,
+            compensate,
+            MotionSpec::Track(TrackSpec {
+                wave,
+                amplitude_mm: cell.amplitude_mm,
+                frequency_hz: cell.frequency_hz,
+                duration_s,
+            }),
+            cell.law,
+        )?;
+        let paper =
+            published(cell.wave, cell.law, cell.frequency_hz).map(|p| (p.e_rms_mm, p.e_max_mm));
+        let title = format!(
+            "{} {} Hz, {} mm, {}",
+            cell.wave,
+            cell.frequency_hz,
+            cell.amplitude_mm,
+            cell.law.paper_label()
+        );
+        let outcome = run_to_folder(
+            &spec,
+            &out.join(cell.stem()),
+            &title,
+            Some((&sim, 0.0)),
+            paper,
+        )?;
+        let stats = mock.shutdown();
+        if stats.lockstep_wait_timeouts > 0 && !args.realtime {
+            log::warn!(
+                "{}: the mock's lockstep waited out {} times: that run was not deterministic",
+                cell.stem(),
+                stats.lockstep_wait_timeouts
+            );
+        }
+        bar.inc(1);
+        done.push(Done { cell, outcome });
+    }
+    let surgery = if with_surgery && interrupt::interrupts() == 0 {
+        bar.set_message("vta surgery");
+        let procedure = Procedure::from_toml_str(VTA_PROCEDURE, "scripts/vta-surgery.toml")?;
+        let mock = pum_device_mock::start(MockConfig {
+            mode,
+            scenario: Scenario::default_membrane(),
+            ..MockConfig::default()
+        })?;
+        let law = crate::control::LawKind::Itsmaibc;
+        let spec = demo_spec(
+            &mock,
+            pace,
+            compensate,
+            MotionSpec::Surgery(Box::new(procedure)),
+            law,
+        )?;
+        let outcome = run_to_folder(
+            &spec,
+            &out.join("surgery_vta"),
+            "ventilation-tube procedure (ITSMAIBC)",
+            None,
+            None,
+        )?;
+        let truth = mock.truth();
+        let _ = mock.shutdown();
+        bar.inc(1);
+        Some((outcome, truth))
+    } else {
+        None
+    };
+    bar.finish_and_clear();
+    let wall_s = started.elapsed().as_secs_f64();
+
+    // The tables, the top report.
+    let table = comparison_table(&done);
+    print!("{table}");
+    let mut md = format!(
+        "# pum-bridge demo\n\nThe bridge against the mock ({} mock, {} pace), connected by path \
+         exactly as to a box: a C-867 emulation on a pty (GCS 2.0) and both sensor nodes behind \
+         an emulated slcan adapter on a second pty. Each experiment ran on a fresh mock: a cold \
+         stage at rest at 9.0 mm, as the in-process simulation starts. {} experiments of {} s, \
+         `stable` gains; the mock applies each drive value {} samples after its sample, the \
+         bridge and the simulation compensate that; wall time {wall_s:.1} s.{}\n\n",
+        if args.realtime {
+            "realtime"
+        } else {
+            "lockstep"
+        },
+        pace,
+        done.len(),
+        duration_s,
+        delay.samples(),
+        if args.realtime {
+            format!(
+                " Realtime: the mock's plant on the wall clock, the bridge on real deadlines; \
+                 up to {REALTIME_DEMO_MISSES} missing samples in a row are held (the default \
+                 is once) because a shared 2-core machine misses sample deadlines in bursts; \
+                 the timing figures of each run say how often."
+            )
+        } else {
+            String::new()
+        }
+    );
+    md.push_str("## Tracking: full stack, in-process simulation, paper\n\n");
+    md.push_str(&markdown_table(&done));
+    let mut entries = Vec::new();
+    for d in &done {
+        let name = d.cell.stem();
+        let mut entry = d.outcome.entry.clone();
+        entry["name"] = json!(name);
+        entries.push(entry);
+        let _ = writeln!(md, "- [{name}]({name}/report.md)");
+    }
+    md.push('\n');
+    let mut surgery_report = None;
+    if let Some((outcome, truth)) = &surgery {
+        let mut entry = outcome.entry.clone();
+        entry["name"] = json!("surgery_vta");
+        // The mock's ground truth: when the true force crossed the trigger threshold.
+        let crossing = truth
+            .iter()
+            .find(|t| t.force_n >= 0.03)
+            .map(|t| t.t_s - truth[0].t_s);
+        entry["mock_truth"] = json!({ "force_crossed_0_03_n_at_s": crossing });
+        entries.push(entry);
+        match &outcome.surgery {
+            Some(r) => {
+                md.push_str(&surgery_section("##", r, &[]));
+                println!(
+                    "surgery {}: {:?}{}{}",
+                    r.procedure,
+                    r.outcome,
+                    r.abort_reason
+                        .as_deref()
+                        .map(|a| format!(" — {a}"))
+                        .unwrap_or_default(),
+                    r.contact_time_s
+                        .map(|t| format!(
+                            ", contact at {t:.3} s, {:.6} N",
+                            r.force_at_trigger_n.unwrap_or(f64::NAN)
+                        ))
+                        .unwrap_or_default()
+                );
+                surgery_report = Some(r.clone());
+            }
+            None => {
+                let line = outcome.failure_line().unwrap_or_default();
+                let _ = writeln!(md, "## Surgery\n\nNo report: {line}\n");
+                println!("surgery: {line}");
+            }
+        }
+        let _ = writeln!(md, "- [surgery_vta](surgery_vta/report.md)\n");
+    }
+    let failed: Vec<String> = done
+        .iter()
+        .filter(|d| d.outcome.exit_code() != 0)
+        .map(|d| {
+            format!(
+                "{}: {}",
+                d.cell.stem(),
+                d.outcome.failure_line().unwrap_or_default()
+            )
+        })
+        .collect();
+    if !failed.is_empty() {
+        let _ = writeln!(md, "## Runs that did not complete\n");
+        for f in &failed {
+            let _ = writeln!(md, "- {f}");
+        }
+        md.push('\n');
+    }
+    let report = report_json(
+        entries,
+        surgery_report.as_ref(),
+        json!({
+            "demo": {
+                "mock_mode": if args.realtime { "realtime" } else { "lockstep" },
+                "pace": pace,
+                "duration_s": duration_s,
+                "wall_time_s": wall_s,
+                "gains": "stable",
+                "apply_delay_samples": delay.samples(),
+                "note": "each experiment on a fresh mock: a cold stage at rest at 9.0 mm, as the in-process simulation starts",
+            }
+        }),
+    );
+    write_json(&top.report_json(), &report)?;
+    std::fs::write(top.report_md(), md)?;
+    println!("demo wall time {wall_s:.1} s");
+    println!("run folder: {}", top.dir().display());
+    let surgery_ok = surgery.as_ref().is_none_or(|(o, _)| o.exit_code() == 0);
+    if interrupt::interrupts() > 0 {
+        eprintln!("pum-bridge: the demo was interrupted (Ctrl-C); the run folder holds what ran");
+        return Ok(ExitCode::from(1));
+    }
+    if !failed.is_empty() || !surgery_ok {
+        for f in &failed {
+            eprintln!("pum-bridge: {f}");
+        }
+        return Ok(ExitCode::from(1));
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Missing samples in a row the realtime demo holds: the mock in realtime on a shared 2-core
+/// machine misses the sample deadline now and then in bursts (the scheduler), which the default
+/// rule (hold once) turns into a stop. On hardware, and in `track`/`surgery`, the default holds.
+const REALTIME_DEMO_MISSES: u32 = 5;
+
+fn demo_spec(
+    mock: &pum_device_mock::MockHandle,
+    pace: Pace,
+    compensate: Compensation,
+    motion: MotionSpec,
+    law: crate::control::LawKind,
+) -> Result<RunSpec, Box<dyn std::error::Error + Send + Sync>> {
+    let can: CanSpec = mock.can_spec().parse()?;
+    Ok(RunSpec {
+        port: mock.serial_path().to_owned(),
+        link: SerialLink::Usb,
+        can,
+        rate_hz: 1000.0,
+        pace,
+        compensate,
+        force_rate: false,
+        realtime: RealtimeRequest::NONE,
+        law,
+        gains: GainSet::Stable,
+        motion,
+        safety: SafetyConfig {
+            max_consecutive_misses: match pace {
+                Pace::Realtime => REALTIME_DEMO_MISSES,
+                Pace::Free => SafetyConfig::default().max_consecutive_misses,
+            },
+            ..SafetyConfig::default()
+        },
+        naive_baseline: Duration::from_millis(500),
+        heartbeat_wait: Duration::from_secs(1),
+    })
+}
+
+/// (e_rms, e_max) of one source, mm.
+type Figures = Option<(f64, f64)>;
+
+/// The full stack's, the simulation's and the paper's figures of a cell, and a note.
+fn cell_figures(d: &Done) -> (Figures, Figures, Figures, String) {
+    let stack = d
+        .outcome
+        .result
+        .as_ref()
+        .ok()
+        .and_then(|r| r.metrics)
+        .map(|m| (m.e_rms_mm, m.e_max_mm));
+    let sim = d.outcome.simulated.map(|s| (s.e_rms_mm, s.e_max_mm));
+    let paper =
+        published(d.cell.wave, d.cell.law, d.cell.frequency_hz).map(|p| (p.e_rms_mm, p.e_max_mm));
+    let note = match (&d.outcome.result, d.outcome.simulated) {
+        (Ok(r), _) if !r.completed() => "ABORTED".to_owned(),
+        (Err(_), _) => "FAILED".to_owned(),
+        (_, Some(s)) if s.identical_trace == Some(true) => "identical".to_owned(),
+        (_, Some(s)) => match (stack, Some((s.e_rms_mm, s.e_max_mm))) {
+            (Some(a), Some(b)) => format!(
+                "Δ {:.2}%/{:.2}%",
+                relative(a.0, b.0) * 100.0,
+                relative(a.1, b.1) * 100.0
+            ),
+            _ => String::new(),
+        },
+        _ => String::new(),
+    };
+    (stack, sim, paper, note)
+}
+
+fn mm(v: Option<(f64, f64)>) -> (String, String) {
+    match v {
+        Some((a, b)) => (format!("{a:.5}"), format!("{b:.5}")),
+        None => ("-".into(), "-".into()),
+    }
+}
+
+/// The terminal table: full stack, simulation, paper, per cell.
+fn comparison_table(done: &[Done]) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "{:<26} {:>10} {:>10}  {:>10} {:>10}  {:>8} {:>8}  stack vs sim",
+        "experiment (stable gains)",
+        "stack rms",
+        "stack max",
+        "sim rms",
+        "sim max",
+        "paper rms",
+        "paper max",
+    );
+    for d in done {
+        let (stack, sim, paper, note) = cell_figures(d);
+        let (a, b) = mm(stack);
+        let (c, e) = mm(sim);
+        let (p, q) = paper.map_or(("-".into(), "-".into()), |(x, y)| {
+            (format!("{x:.4}"), format!("{y:.4}"))
+        });
+        let _ = writeln!(
+            s,
+            "{:<26} {a:>10} {b:>10}  {c:>10} {e:>10}  {p:>8} {q:>8}  {note}",
+            d.cell.stem()
+        );
+    }
+    s
+}
+
+/// The same table in markdown.
+fn markdown_table(done: &[Done]) -> String {
+    let mut s = String::from(
+        "| experiment | stack e_rms mm | stack e_max mm | sim e_rms mm | sim e_max mm | paper e_rms | paper e_max | stack vs sim | jitter p99 µs | latency p50 µs |\n|---|---|---|---|---|---|---|---|---|---|\n",
+    );
+    for d in done {
+        let (stack, sim, paper, note) = cell_figures(d);
+        let (a, b) = mm(stack);
+        let (c, e) = mm(sim);
+        let (p, q) = paper.map_or(("-".into(), "-".into()), |(x, y)| {
+            (format!("{x:.4}"), format!("{y:.4}"))
+        });
+        let (j, l) = d
+            .outcome
+            .result
+            .as_ref()
+            .map_or(("-".into(), "-".into()), |r| {
+                (
+                    r.timing
+                        .period_jitter_us_p99
+                        .map_or("-".into(), |v| v.to_string()),
+                    r.timing
+                        .latency_us_p50
+                        .map_or("-".into(), |v| v.to_string()),
+                )
+            });
+        let _ = writeln!(
+            s,
+            "| [{n}]({n}/report.md) | {a} | {b} | {c} | {e} | {p} | {q} | {note} | {j} | {l} |",
+            n = d.cell.stem()
+        );
+    }
+    s.push_str(
+        "\nThe paper's figures are from the real rig (dSPACE at 1 kHz); its ITSMAIBC triangle \
+         figures lie below the causal bound of a ±2 mm triangle (see `pum-bridge paper`).\n\n",
+    );
+    s
+}
+
+/// `20261214-031500` (UTC), from the system clock, without a date library.
+fn utc_timestamp() -> String {
+    let secs = SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs());
+    let days = (secs / 86_400) as i64;
+    let rem = secs % 86_400;
+    // Howard Hinnant's civil_from_days.
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let day = doy - (153 * mp + 2) / 5 + 1;
+    let month = if mp < 10 { mp + 3 } else { mp - 9 };
+    let year = yoe + era * 400 + i64::from(month <= 2);
+    format!(
+        "{year:04}{month:02}{day:02}-{:02}{:02}{:02}",
+        rem / 3600,
+        rem % 3600 / 60,
+        rem % 60
+    )
+}

@@ -1,0 +1,197 @@
+//! `pum-bridge track`: one tracking experiment on the real stack — connect, check the limits,
+//! switch the servo off, track a sine, triangle or step around the start position at the cycle
+//! rate, stop cleanly, write the run folder.
+//!
+//! Exit status: 0 completed, 1 aborted or failed (the reason on stderr, in report.md and
+//! report.json), 2 bad arguments (or a rate the link cannot carry without `--force-rate`, or a
+//! motion that does not fit the travel).
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Duration;
+
+use clap::Args;
+
+use super::CliResult;
+use crate::can::CanSpec;
+use crate::control::{GainSet, LawKind};
+use crate::gcs::SerialLink;
+use crate::runtime::realtime::RealtimeRequest;
+use crate::runtime::{MotionSpec, Pace, RunSpec, SafetyConfig, TrackSpec, Wave, interrupt, job};
+use crate::sim::Compensation;
+
+/// The serial link and rate options shared by `track` and `surgery`.
+#[derive(Debug, Args, Clone)]
+pub struct LinkArgs {
+    /// The C-867's serial port (/dev/ttyUSB0, /dev/ttyS0, a pty or a symlink to one).
+    #[arg(long, value_name = "PATH")]
+    pub port: PathBuf,
+    /// The RS-232 baud set on the box (default 115200).
+    #[arg(long, conflicts_with = "link", value_name = "BAUD")]
+    pub baud: Option<u32>,
+    /// The link: `usb` for the C-867.160's USB port, or `rs232:BAUD`.
+    #[arg(long, value_name = "usb|rs232:BAUD")]
+    pub link: Option<SerialLink>,
+    /// Where the sensor nodes are: `socketcan:IFACE` or `slcan:PATH[@BAUD]`.
+    #[arg(long, value_name = "SPEC")]
+    pub can: CanSpec,
+    /// The control law: itsmaibc, pid_eso, aibc_eso or pidsmc_eso.
+    #[arg(long, default_value = "itsmaibc", value_name = "LAW")]
+    pub controller: LawKind,
+    /// `paper` (Table 1 as printed) or `stable` (the minimal stabilising fixes).
+    #[arg(long, default_value = "stable", value_name = "paper|stable")]
+    pub gains: GainSet,
+    /// Cycle rate, Hz.
+    #[arg(long, default_value_t = 1000.0, value_name = "HZ")]
+    pub rate: f64,
+    /// Delay compensation: `auto` (the link's expected delay in realtime pace; 0 in free
+    /// pace), `off`, or a number of samples.
+    #[arg(long, default_value = "auto", value_name = "auto|off|SAMPLES")]
+    pub compensate: Compensation,
+    /// `realtime` (wall-clock deadlines: a real box) or `free` (a lockstep mock only).
+    #[arg(long, default_value = "realtime", value_name = "realtime|free")]
+    pub pace: Pace,
+    /// Run even if the link budget says the link cannot carry the rate.
+    #[arg(long)]
+    pub force_rate: bool,
+    /// SCHED_FIFO priority (1–99) for the cycle thread (granted or noted in the report).
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(i32).range(1..=99))]
+    pub rt_priority: Option<i32>,
+    /// Lock the process's memory (mlockall): no page faults in the cycle.
+    #[arg(long)]
+    pub lock_memory: bool,
+    /// How long to measure the naive thread::sleep loop before a realtime run, s.
+    #[arg(long, default_value_t = 2.0, value_name = "S")]
+    pub naive_baseline_s: f64,
+    /// Missing samples in a row held per node before the run stops.
+    #[arg(long, default_value_t = 1, value_name = "N")]
+    pub max_consecutive_misses: u32,
+}
+
+impl LinkArgs {
+    /// The link from `--link` / `--baud`.
+    pub fn serial_link(&self) -> SerialLink {
+        match (self.link, self.baud) {
+            (Some(link), _) => link,
+            (None, Some(baud)) => SerialLink::Rs232 { baud },
+            (None, None) => SerialLink::DEFAULT,
+        }
+    }
+
+    /// The run spec for `motion`.
+    pub fn spec(&self, motion: MotionSpec) -> Result<RunSpec, String> {
+        if !(self.naive_baseline_s.is_finite() && (0.0..=60.0).contains(&self.naive_baseline_s)) {
+            return Err(format!(
+                "--naive-baseline-s {}: expected 0…60 s",
+                self.naive_baseline_s
+            ));
+        }
+        Ok(RunSpec {
+            port: self.port.clone(),
+            link: self.serial_link(),
+            can: self.can.clone(),
+            rate_hz: self.rate,
+            pace: self.pace,
+            compensate: self.compensate,
+            force_rate: self.force_rate,
+            realtime: RealtimeRequest {
+                fifo_priority: self.rt_priority,
+                lock_memory: self.lock_memory,
+            },
+            law: self.controller,
+            gains: self.gains,
+            motion,
+            safety: SafetyConfig {
+                max_consecutive_misses: self.max_consecutive_misses,
+                ..SafetyConfig::default()
+            },
+            naive_baseline: Duration::from_secs_f64(self.naive_baseline_s),
+            heartbeat_wait: Duration::from_secs(1),
+        })
+    }
+}
+
+/// Arguments of `pum-bridge track`.
+#[derive(Debug, Args)]
+pub struct TrackArgs {
+    /// The box, the sensors, the law, the rate.
+    #[command(flatten)]
+    pub link: LinkArgs,
+    /// sine, triangle or step (a step of +AMP at half the period).
+    #[arg(long, default_value = "sine", value_name = "sine|triangle|step")]
+    pub wave: Wave,
+    /// The wave's frequency, Hz.
+    #[arg(long, default_value_t = 5.0, value_name = "HZ")]
+    pub freq: f64,
+    /// The wave's amplitude around the start position, mm.
+    #[arg(long, default_value_t = 2.0, value_name = "MM")]
+    pub amp: f64,
+    /// How long, s.
+    #[arg(long, default_value_t = 5.0, value_name = "S")]
+    pub duration: f64,
+    /// The run folder to write (must not exist or be empty).
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+}
+
+/// Runs `track`.
+pub fn run(args: TrackArgs) -> CliResult {
+    if let Err(e) = interrupt::install_handler() {
+        log::warn!("{e}");
+    }
+    let motion = MotionSpec::Track(TrackSpec {
+        wave: args.wave,
+        amplitude_mm: args.amp,
+        frequency_hz: args.freq,
+        duration_s: args.duration,
+    });
+    let spec = args.link.spec(motion)?;
+    let title = format!(
+        "track {} {} Hz {} mm, {} ({} gains)",
+        args.wave, args.freq, args.amp, spec.law, spec.gains
+    );
+    let outcome = job::run_to_folder(&spec, &args.out, &title, None, None)?;
+    finish(&outcome)
+}
+
+/// Prints the outcome and returns the exit status (shared with `surgery`).
+pub fn finish(outcome: &job::JobOutcome) -> CliResult {
+    for p in &outcome.report_problems {
+        log::warn!("{p}");
+    }
+    if let Ok(r) = &outcome.result {
+        if let Some(m) = r.metrics {
+            println!(
+                "e_rms {:.6} mm, e_max {:.6} mm over {} samples; jitter p99 {} µs, latency p50/p99 {}/{} µs",
+                m.e_rms_mm,
+                m.e_max_mm,
+                m.samples,
+                r.timing
+                    .period_jitter_us_p99
+                    .map_or("-".into(), |v| v.to_string()),
+                r.timing
+                    .latency_us_p50
+                    .map_or("-".into(), |v| v.to_string()),
+                r.timing
+                    .latency_us_p99
+                    .map_or("-".into(), |v| v.to_string()),
+            );
+        }
+        if let Some(s) = &outcome.surgery {
+            println!(
+                "surgery {}: {:?}{}",
+                s.procedure,
+                s.outcome,
+                s.abort_reason
+                    .as_deref()
+                    .map(|a| format!(" — {a}"))
+                    .unwrap_or_default()
+            );
+        }
+    }
+    println!("run folder: {}", outcome.folder.dir().display());
+    if let Some(line) = outcome.failure_line() {
+        eprintln!("pum-bridge: {line}");
+    }
+    Ok(ExitCode::from(outcome.exit_code()))
+}

@@ -1,0 +1,107 @@
+//! The run folder: where one run's files go, by name.
+//!
+//! ```text
+//! DIR/trace.csv     one row per cycle (trace_csv::TRACE_COLUMNS)
+//! DIR/can.log       every CAN frame sent and received, candump -L format
+//! DIR/serial.log    the GCS transcript, setup and shutdown included
+//! DIR/report.md     what ran, on what, the figures, the abort reason, the plots
+//! DIR/report.json   the same, machine-readable
+//! DIR/*.svg, *.png  the plots (tracking, error, drive; force and phases for surgery)
+//! ```
+
+use std::path::{Path, PathBuf};
+
+use super::RecordError;
+
+/// A run folder.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct RunFolder {
+    dir: PathBuf,
+}
+
+impl RunFolder {
+    /// Creates `dir` (and its parents). An existing empty folder is used; one with files in it
+    /// is refused, so a run never mixes its files with another's.
+    pub fn create(dir: &Path) -> Result<RunFolder, RecordError> {
+        if dir.exists() {
+            let mut entries =
+                std::fs::read_dir(dir).map_err(|source| RecordError::CreateFolder {
+                    path: dir.to_owned(),
+                    source,
+                })?;
+            if entries.next().is_some() {
+                return Err(RecordError::FolderNotEmpty {
+                    path: dir.to_owned(),
+                });
+            }
+        }
+        std::fs::create_dir_all(dir).map_err(|source| RecordError::CreateFolder {
+            path: dir.to_owned(),
+            source,
+        })?;
+        Ok(RunFolder {
+            dir: dir.to_owned(),
+        })
+    }
+
+    /// A folder that exists already (to read a finished run back).
+    pub fn existing(dir: &Path) -> RunFolder {
+        RunFolder {
+            dir: dir.to_owned(),
+        }
+    }
+
+    /// The folder.
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
+    /// `trace.csv`.
+    pub fn trace(&self) -> PathBuf {
+        self.dir.join("trace.csv")
+    }
+
+    /// `can.log`.
+    pub fn can_log(&self) -> PathBuf {
+        self.dir.join("can.log")
+    }
+
+    /// `serial.log`.
+    pub fn serial_log(&self) -> PathBuf {
+        self.dir.join("serial.log")
+    }
+
+    /// `report.md`.
+    pub fn report_md(&self) -> PathBuf {
+        self.dir.join("report.md")
+    }
+
+    /// `report.json`.
+    pub fn report_json(&self) -> PathBuf {
+        self.dir.join("report.json")
+    }
+
+    /// The stem of a plot (`tracking` → `DIR/tracking.svg` and `.png`).
+    pub fn plot_stem(&self, name: &str) -> PathBuf {
+        self.dir.join(name)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_folder_with_files_is_refused_and_an_empty_one_used() {
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = tmp.path().join("a").join("b");
+        let folder = RunFolder::create(&dir).unwrap();
+        assert!(dir.is_dir());
+        assert_eq!(folder.trace(), dir.join("trace.csv"));
+        RunFolder::create(&dir).expect("empty: used");
+        std::fs::write(folder.report_md(), "x").unwrap();
+        let err = RunFolder::create(&dir).unwrap_err();
+        assert!(matches!(err, RecordError::FolderNotEmpty { .. }), "{err}");
+        assert!(err.to_string().contains("--out"));
+    }
+}

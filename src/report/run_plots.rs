@@ -1,0 +1,168 @@
+//! The plots of a run folder, drawn from its `trace.csv` read back: position vs reference,
+//! error, drive; for surgery also force and the phases.
+//!
+//! Long runs are reduced to at most [`MAX_POINTS`] points per series by keeping the minimum and
+//! the maximum of each bucket of samples, so chatter and peaks survive the reduction.
+
+use std::path::PathBuf;
+
+use super::plot::{PlotError, Series, plot_series};
+use crate::record::{RunFolder, TraceColumns};
+
+/// Points per series at most.
+pub const MAX_POINTS: usize = 20_000;
+
+/// Reduces (t, y) to at most [`MAX_POINTS`] points: each bucket's min and max, in time order.
+pub fn reduce(t: &[f64], y: &[f64]) -> Vec<(f64, f64)> {
+    let n = t.len().min(y.len());
+    let buckets = MAX_POINTS / 2;
+    if n <= MAX_POINTS {
+        return (0..n).map(|i| (t[i], y[i])).collect();
+    }
+    let size = n.div_ceil(buckets);
+    let mut out = Vec::with_capacity(2 * buckets + 2);
+    for start in (0..n).step_by(size) {
+        let end = (start + size).min(n);
+        let (mut lo, mut hi) = (start, start);
+        for i in start..end {
+            if y[i] < y[lo] {
+                lo = i;
+            }
+            if y[i] > y[hi] {
+                hi = i;
+            }
+        }
+        let (a, b) = if lo <= hi { (lo, hi) } else { (hi, lo) };
+        out.push((t[a], y[a]));
+        if b != a {
+            out.push((t[b], y[b]));
+        }
+    }
+    out
+}
+
+/// Draws the plots of `trace` into `folder` under `title`; returns the file stems written
+/// (`tracking`, `error`, `drive`, and `force`, `phases` when `surgery`).
+pub fn write_run_plots(
+    folder: &RunFolder,
+    title: &str,
+    trace: &TraceColumns,
+    surgery: bool,
+) -> Result<Vec<PathBuf>, PlotError> {
+    let t = &trace.t_s;
+    let mut stems = Vec::new();
+    let reference = reduce(t, &trace.reference_mm);
+    let position = reduce(t, &trace.position_mm);
+    let stem = folder.plot_stem("tracking");
+    plot_series(
+        &stem,
+        &format!("{title}: position and reference"),
+        "t (s)",
+        "position (mm)",
+        &[
+            Series {
+                name: "reference",
+                points: &reference,
+            },
+            Series {
+                name: "position (encoder)",
+                points: &position,
+            },
+        ],
+    )?;
+    stems.push(stem);
+    let error = reduce(t, &trace.error_mm);
+    let stem = folder.plot_stem("error");
+    plot_series(
+        &stem,
+        &format!("{title}: tracking error"),
+        "t (s)",
+        "e = y − x_d (mm)",
+        &[Series {
+            name: "error",
+            points: &error,
+        }],
+    )?;
+    stems.push(stem);
+    let drive = reduce(t, &trace.u_volts);
+    let stem = folder.plot_stem("drive");
+    plot_series(
+        &stem,
+        &format!("{title}: drive"),
+        "t (s)",
+        "u (V)",
+        &[Series {
+            name: "u (SMO value in volts)",
+            points: &drive,
+        }],
+    )?;
+    stems.push(stem);
+    if surgery {
+        let force = reduce(t, &trace.force_n);
+        let stem = folder.plot_stem("force");
+        plot_series(
+            &stem,
+            &format!("{title}: contact force"),
+            "t (s)",
+            "force (N)",
+            &[Series {
+                name: "force",
+                points: &force,
+            }],
+        )?;
+        stems.push(stem);
+        // The phases as a step line: one level per phase, in order of appearance.
+        let mut names: Vec<&str> = Vec::new();
+        let level: Vec<f64> = trace
+            .phase
+            .iter()
+            .map(|p| {
+                let i = names.iter().position(|n| n == p).unwrap_or_else(|| {
+                    names.push(p);
+                    names.len() - 1
+                });
+                i as f64
+            })
+            .collect();
+        let phases = reduce(t, &level);
+        let label = names
+            .iter()
+            .enumerate()
+            .map(|(i, n)| format!("{i} {n}"))
+            .collect::<Vec<_>>()
+            .join(", ");
+        let stem = folder.plot_stem("phases");
+        plot_series(
+            &stem,
+            &format!("{title}: phases ({label})"),
+            "t (s)",
+            "phase",
+            &[Series {
+                name: "phase",
+                points: &phases,
+            }],
+        )?;
+        stems.push(stem);
+    }
+    Ok(stems)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reduction_keeps_the_extremes() {
+        let n = 100_000;
+        let t: Vec<f64> = (0..n).map(|k| k as f64 * 1e-3).collect();
+        let mut y: Vec<f64> = (0..n).map(|k| (k as f64 * 1e-3).sin()).collect();
+        y[54_321] = 7.0;
+        y[12_345] = -7.0;
+        let r = reduce(&t, &y);
+        assert!(r.len() <= MAX_POINTS + 2, "{}", r.len());
+        assert!(r.iter().any(|&(_, v)| v == 7.0));
+        assert!(r.iter().any(|&(_, v)| v == -7.0));
+        assert!(r.windows(2).all(|w| w[0].0 <= w[1].0));
+        assert_eq!(reduce(&t[..10], &y[..10]).len(), 10);
+    }
+}

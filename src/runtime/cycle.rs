@@ -1,0 +1,663 @@
+//! The control cycle over the real stack: [`MotionRun::run_cycle`] is one cycle, top to bottom —
+//! deadline → SYNC → both samples → safety → reference → law → drive → link events → record.
+//!
+//! The cycle never allocates, logs or touches the file system (tests/runtime_no_alloc.rs counts
+//! the allocations of the cycle thread around it). Everything it needs was built before the
+//! motion: the law, the reference or the sequencer, the histograms, the buffers of the surgery's
+//! events; channels are only `try_send`/`try_recv`/`recv_deadline`.
+//!
+//! Drive writes are matched to their cycle by the writer's [`LinkEvent::DriveWritten`], which
+//! usually arrives during the next cycle, so each cycle record waits one cycle before it goes to
+//! the recorder, with its written stamp filled in.
+
+use std::time::{Duration, Instant};
+
+use crossbeam_channel::{RecvTimeoutError, Sender};
+use pum_protocols::can::SyncCounter;
+
+use super::deadline::DeadlineClock;
+use super::interrupt;
+use super::sample_guard::{SampleGuard, SampleView};
+use super::timing_figures::CycleTiming;
+use super::{Pace, StopReason, run_result::StopRecord};
+use crate::can::{CycleSamples, SamplePairing, SensorEvent, SensorInput};
+use crate::control::ClosedLoop;
+use crate::gcs::{DriveRefused, LinkEvent, RunLink};
+use crate::record::CycleRecord;
+use crate::report::{MetricSample, MetricsAccumulator};
+use crate::surgery::{
+    AbortAction, AbortSequence, AbortStage, AbortStep, Phase, RuntimeAbort, SensorView, Sequencer,
+    SequencerError, SequencerEvent, Status,
+};
+
+/// SYNC instants kept to match late `DriveWritten` events to their cycle (a write more than
+/// this many cycles late is not matched: the queue holds 8).
+const SYNC_RING: usize = 256;
+
+/// Whether the loop goes on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Flow {
+    /// Run the next cycle.
+    Continue,
+    /// The run is over (its last output was 0, or it completed).
+    Stop,
+}
+
+/// The surgery's part of the cycle: the sequencer, the on_abort execution and their logs.
+#[derive(Debug)]
+pub(crate) struct SurgeryCycle {
+    pub sequencer: Sequencer,
+    pub on_abort: AbortSequence,
+    pub actions: Vec<AbortAction>,
+    /// Preallocated; never grows in the cycle.
+    pub events: Vec<SequencerEvent>,
+    pub events_dropped: u64,
+    /// Preallocated; never grows in the cycle.
+    pub executed: Vec<(f64, AbortAction)>,
+    pub retract_refused: Option<SequencerError>,
+    /// The runtime fault to hand to the sequencer on the next cycle.
+    pub pending_abort: Option<RuntimeAbort>,
+    /// Phase index of on_abort.hold (the steps come first).
+    pub hold_phase: u16,
+}
+
+/// What moves the stage.
+#[derive(Debug)]
+pub(crate) enum CycleMotion {
+    /// A fixed reference (`track`), held by the [`ClosedLoop`].
+    Track,
+    /// The surgery sequencer.
+    Surgery(Box<SurgeryCycle>),
+}
+
+/// Phase indices of `track` records.
+pub(crate) const TRACK_PHASE: u16 = 0;
+/// The phase of the records after a stop.
+pub(crate) const TRACK_STOPPED_PHASE: u16 = 1;
+
+/// What the cycle computed for the output and the record.
+#[derive(Debug, Clone, Copy)]
+struct Output {
+    reference_mm: f64,
+    error_mm: f64,
+    smo: i32,
+    u_volts: f64,
+    phase: u16,
+}
+
+/// The motion phase of a run: owns the I/O, the law and every figure.
+pub struct MotionRun {
+    pub(crate) input: SensorInput,
+    pub(crate) link: RunLink,
+    pub(crate) records: Sender<CycleRecord>,
+    pub(crate) pace: Pace,
+    pub(crate) clock: DeadlineClock,
+    pub(crate) sample_wait: Duration,
+    pub(crate) partner_wait: Duration,
+    pub(crate) closed_loop: ClosedLoop,
+    pub(crate) motion: CycleMotion,
+    pub(crate) pairing: SamplePairing,
+    pub(crate) guard: SampleGuard,
+    pub(crate) metrics: MetricsAccumulator,
+    pub(crate) timing: CycleTiming,
+    pub(crate) max_cycles: u64,
+    pub(crate) stopped_phase: u16,
+    sync_ring: [(u64, Option<Instant>); SYNC_RING],
+    pending: Option<CycleRecord>,
+    /// The written stamp of the current cycle, if its write was reported during its own drain.
+    written_now: Option<(u64, u64)>,
+    pub(crate) next_k: u64,
+    pub(crate) stop: Option<StopRecord>,
+    /// A fault that allows no retract (or a second Ctrl-C): the run ends after a zero output.
+    hard_stop: bool,
+    pub(crate) emergency_stop_due: bool,
+    pub(crate) emergency_stops_sent: u32,
+    error_10_expected: u32,
+    pub(crate) emergency_stop_written: bool,
+    pub(crate) last_written_cycle: Option<u64>,
+    pub(crate) recorder_dropped: u64,
+    pub(crate) drives_refused: u64,
+    interrupts_seen: u32,
+    pub(crate) bus_error_detail: Option<String>,
+    pub(crate) started: Option<Instant>,
+    pub(crate) ended: Option<Instant>,
+}
+
+impl MotionRun {
+    /// Everything the cycle needs, built before the motion (this allocates; the cycle does not).
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn new(
+        input: SensorInput,
+        link: RunLink,
+        records: Sender<CycleRecord>,
+        pace: Pace,
+        period: Duration,
+        sample_wait: Duration,
+        partner_wait: Duration,
+        closed_loop: ClosedLoop,
+        motion: CycleMotion,
+        guard: SampleGuard,
+        metrics: MetricsAccumulator,
+        max_cycles: u64,
+        stopped_phase: u16,
+    ) -> MotionRun {
+        MotionRun {
+            input,
+            link,
+            records,
+            pace,
+            // Deadlines start when the motion starts (`start`); spin the last 200 µs: the
+            // kernel's wake-up latency on a loaded 2-core machine is tens of µs.
+            clock: DeadlineClock::start_now(period, Duration::from_micros(200)),
+            sample_wait,
+            partner_wait,
+            closed_loop,
+            motion,
+            pairing: SamplePairing::new(),
+            guard,
+            metrics,
+            timing: CycleTiming::new(period),
+            max_cycles,
+            stopped_phase,
+            sync_ring: [(0, None); SYNC_RING],
+            pending: None,
+            written_now: None,
+            next_k: 0,
+            stop: None,
+            hard_stop: false,
+            emergency_stop_due: false,
+            emergency_stops_sent: 0,
+            error_10_expected: 0,
+            emergency_stop_written: false,
+            last_written_cycle: None,
+            recorder_dropped: 0,
+            drives_refused: 0,
+            interrupts_seen: interrupt::interrupts(),
+            bus_error_detail: None,
+            started: None,
+            ended: None,
+        }
+    }
+
+    /// Starts the deadline clock: cycle 0 is due now.
+    pub fn start(&mut self) {
+        self.clock = DeadlineClock::start_now(self.clock.period(), Duration::from_micros(200));
+        self.started = Some(self.clock.start());
+    }
+
+    /// Runs cycles until the run ends.
+    pub fn run_to_end(&mut self) {
+        if self.started.is_none() {
+            self.start();
+        }
+        while self.run_next_cycle() == Flow::Continue {}
+        self.ended = Some(Instant::now());
+    }
+
+    /// Runs the next cycle.
+    #[inline]
+    pub fn run_next_cycle(&mut self) -> Flow {
+        let k = self.next_k;
+        self.next_k += 1;
+        self.run_cycle(k)
+    }
+
+    /// One control cycle, k, top to bottom.
+    #[inline]
+    pub fn run_cycle(&mut self, k: u64) -> Flow {
+        // 1. The deadline: absolute, t_k = start + k·Ts (realtime); at once in free pace,
+        //    where the lockstep mock's plant stands still until this cycle's SYNC.
+        let deadline = self.clock.deadline(k);
+        let woke = match self.pace {
+            Pace::Realtime => self.clock.wait_for(k),
+            Pace::Free => Instant::now(),
+        };
+        let due = match self.pace {
+            Pace::Realtime => deadline,
+            Pace::Free => woke,
+        };
+        self.timing.woke(woke, due);
+        let interrupts = interrupt::interrupts();
+        if interrupts > self.interrupts_seen {
+            if self.interrupts_seen > 0 || self.stop.is_some() {
+                // A second Ctrl-C does not wait for an on_abort retract.
+                self.hard_stop = true;
+            }
+            self.interrupts_seen = interrupts;
+            self.fault(k, StopReason::Interrupted);
+        }
+
+        // 2. SYNC with the next counter; the nodes answer it with their TPDOs.
+        let (counter, sync_at) = match self.input.master.send_sync() {
+            Ok(sent) => (sent.counter, sent.at),
+            Err(_) => {
+                self.fault(k, StopReason::SyncFailed);
+                (self.input.master.next_counter(), Instant::now())
+            }
+        };
+        self.sync_ring[(k as usize) % SYNC_RING] = (k, Some(sync_at));
+        self.pairing.begin(counter);
+
+        // 3. Both samples of this cycle (paired by SYNC counter), until the sample deadline.
+        let mut sample_deadline = sync_at + self.sample_wait;
+        while !self.pairing.is_complete() {
+            match self.input.rx.events().recv_deadline(sample_deadline) {
+                Ok(event) => {
+                    if self.pairing.offer(&event) {
+                        sample_deadline = sample_deadline.min(Instant::now() + self.partner_wait);
+                    } else {
+                        self.sensor_event(k, event);
+                    }
+                }
+                Err(RecvTimeoutError::Timeout) => break,
+                Err(RecvTimeoutError::Disconnected) => {
+                    self.fault(k, StopReason::CanBusError);
+                    break;
+                }
+            }
+        }
+        let samples_in = Instant::now();
+        let samples = self.pairing.close().unwrap_or(CycleSamples {
+            counter,
+            encoder: None,
+            force: None,
+        });
+        let both_in = samples.encoder.is_some() && samples.force.is_some();
+        if both_in {
+            self.timing.samples(sync_at, samples_in);
+        }
+
+        // 4. Safety: a missing sample is held once, another miss stops; a fault flag stops; the
+        //    position must stay inside the run's window.
+        let (view, rule) = self.guard.take(&samples);
+        if let Some(reason) = rule {
+            self.fault(k, reason);
+        }
+
+        // 5. Reference and law (or 0 V when stopping).
+        let out = self.reference_and_law(k, &view);
+
+        // 6. The output, at once: `SMO 1 v` is written by the writer thread; no answer awaited.
+        let mut writer_gone = false;
+        let queued_at = match self.link.handle().drive(k, out.smo) {
+            Ok(()) => Some(Instant::now()),
+            Err(DriveRefused::QueueFull { .. }) => {
+                self.drives_refused += 1;
+                None
+            }
+            Err(DriveRefused::WriterGone) => {
+                writer_gone = true;
+                None
+            }
+        };
+        if let Some(at) = queued_at {
+            self.timing.queued(sync_at, at);
+        }
+        if out.smo == 0
+            && let Some(stop) = self.stop.as_mut()
+        {
+            stop.zero_cycle.get_or_insert(k);
+        }
+        if self.emergency_stop_due && self.zero_is_out(k) {
+            // `#24` only once the zero has left: the writer serves `#24` ahead of queued
+            // values and discards every drive after it.
+            self.emergency_stop_due = false;
+            if self.link.handle().emergency_stop().is_ok() {
+                self.emergency_stops_sent += 1;
+                self.error_10_expected += 1;
+            }
+        }
+
+        // 7. Link events: written stamps, ERR? codes, a silent or closed line.
+        while let Ok(event) = self.link.events().try_recv() {
+            self.link_event(k, event);
+        }
+        if writer_gone {
+            // The writer's own report (the line closed) says more; this is the fallback.
+            self.fault(k, StopReason::WriterGone);
+        }
+
+        // 8. Record: the previous cycle's record goes (its written stamp is in by now); this
+        //    one waits for its own.
+        let since = |at: Instant| micros_since(self.clock.start(), at);
+        let record = CycleRecord {
+            cycle: k,
+            t_s: self.closed_loop.reference_instants(k).0,
+            sync_counter: counter.get(),
+            reference_mm: out.reference_mm,
+            position_mm: view.position_mm,
+            force_n: view.force_n,
+            error_mm: out.error_mm,
+            u_volts: out.u_volts,
+            smo: out.smo,
+            phase: out.phase,
+            encoder: view.encoder,
+            force: view.force,
+            sync_sent_us: since(sync_at),
+            samples_in_us: both_in.then(|| since(samples_in)),
+            drive_queued_us: queued_at.map(since),
+            drive_written_us: self
+                .written_now
+                .take()
+                .and_then(|(cycle, us)| (cycle == k).then_some(us)),
+        };
+        self.metrics.push(MetricSample {
+            t_s: record.t_s,
+            error_mm: record.error_mm,
+            u_volts: record.u_volts,
+        });
+        if let Some(previous) = self.pending.replace(record)
+            && self.records.try_send(previous).is_err()
+        {
+            self.recorder_dropped += 1;
+        }
+        self.flow(k, out.smo)
+    }
+
+    /// The reference of cycle k and the law's drive value, or 0 V when the run stops.
+    #[inline]
+    fn reference_and_law(&mut self, k: u64, view: &SampleView) -> Output {
+        let stopping = self.stop.is_some();
+        match &mut self.motion {
+            CycleMotion::Track => {
+                if stopping {
+                    let t_s = self.closed_loop.reference_instants(k).0;
+                    let reference_mm = self.closed_loop.reference().sample(t_s).position_mm;
+                    return Output {
+                        reference_mm,
+                        error_mm: view.position_mm - reference_mm,
+                        smo: 0,
+                        u_volts: 0.0,
+                        phase: TRACK_STOPPED_PHASE,
+                    };
+                }
+                let out = self.closed_loop.step(k, view.position_mm);
+                Output {
+                    reference_mm: out.reference.position_mm,
+                    error_mm: out.error_mm,
+                    smo: out.smo,
+                    u_volts: out.u_applied_volts,
+                    phase: TRACK_PHASE,
+                }
+            }
+            CycleMotion::Surgery(s) => {
+                let t_s = s.sequencer.time_of(k);
+                let sensors = SensorView {
+                    position_mm: view.position_mm,
+                    force_n: view.force_n,
+                    encoder_ok: view.encoder_valid,
+                    force_ok: view.force_valid,
+                };
+                let SurgeryCycle {
+                    sequencer,
+                    on_abort,
+                    actions,
+                    events,
+                    events_dropped,
+                    executed,
+                    retract_refused,
+                    pending_abort,
+                    hold_phase,
+                } = &mut **s;
+                let mut log = |event: SequencerEvent| {
+                    if events.len() < events.capacity() {
+                        events.push(event);
+                    } else {
+                        *events_dropped += 1;
+                    }
+                };
+                for event in sequencer.observe(k, sensors) {
+                    log(event);
+                    if matches!(event, SequencerEvent::Aborted { .. }) {
+                        on_abort.start(t_s);
+                    }
+                }
+                if let Some(cause) = pending_abort.take()
+                    && let Some(event) = sequencer.abort(cause)
+                {
+                    log(event);
+                    if matches!(event, SequencerEvent::Aborted { .. }) {
+                        on_abort.start(t_s);
+                    }
+                }
+                let mut stop_all = false;
+                let mut retract = false;
+                on_abort.advance(t_s, actions, sequencer, |step| match step {
+                    AbortStep::Action { t_s, action } => {
+                        if executed.len() < executed.capacity() {
+                            executed.push((t_s, action));
+                        }
+                        stop_all |= action == AbortAction::StopAll;
+                    }
+                    AbortStep::RetractStarted(event) => {
+                        log(event);
+                        retract = true;
+                    }
+                    AbortStep::RetractRefused(e) => *retract_refused = Some(e),
+                });
+                if on_abort.is_started() && self.stop.is_none() {
+                    self.stop = Some(StopRecord {
+                        reason: StopReason::ProcedureAborted,
+                        cycle: k,
+                        t_s,
+                        zero_cycle: None,
+                    });
+                }
+                if stop_all {
+                    self.emergency_stop_due = true;
+                }
+                if retract {
+                    // The law's integrators wound up against whatever caused the abort; the
+                    // writer lets drive values through again after `#24`.
+                    self.closed_loop.reset();
+                    let _ = self.link.handle().resume_after_stop();
+                }
+                let phase = match sequencer.timeline().last() {
+                    _ if self.hard_stop => self.stopped_phase,
+                    Some(p) if p.end_s.is_none() => match p.phase {
+                        Phase::Step(i) => i as u16,
+                        Phase::AbortHold => *hold_phase,
+                        Phase::AbortRetract => *hold_phase + 1,
+                    },
+                    _ => *hold_phase + 2,
+                };
+                let driving = !self.hard_stop
+                    && on_abort.law_drives()
+                    && matches!(
+                        sequencer.status(),
+                        Status::Running { .. }
+                            | Status::Aborted {
+                                stage: AbortStage::Retracting
+                            }
+                    );
+                if driving {
+                    let (t_error_s, t_law_s) = self.closed_loop.reference_instants(k);
+                    let out = self.closed_loop.step_with(
+                        k,
+                        view.position_mm,
+                        sequencer.reference_at(t_error_s),
+                        sequencer.reference_at(t_law_s),
+                    );
+                    Output {
+                        reference_mm: out.reference.position_mm,
+                        error_mm: out.error_mm,
+                        smo: out.smo,
+                        u_volts: out.u_applied_volts,
+                        phase,
+                    }
+                } else {
+                    let reference_mm = sequencer.reference_at(t_s).position_mm;
+                    Output {
+                        reference_mm,
+                        error_mm: view.position_mm - reference_mm,
+                        smo: 0,
+                        u_volts: 0.0,
+                        phase,
+                    }
+                }
+            }
+        }
+    }
+
+    /// Whether the run goes on after cycle k, whose output was `smo`.
+    #[inline]
+    fn flow(&self, k: u64, smo: i32) -> Flow {
+        let last = k + 1 >= self.max_cycles;
+        let over = match &self.motion {
+            CycleMotion::Track => self.stop.is_some() && smo == 0,
+            CycleMotion::Surgery(s) => {
+                (self.hard_stop && smo == 0) || s.sequencer.is_finished() || s.on_abort.is_off()
+            }
+        };
+        if over || last {
+            Flow::Stop
+        } else {
+            Flow::Continue
+        }
+    }
+
+    /// True when the zero drive of the stop has been written (or cannot be, or an abort's
+    /// output_zero came at least a cycle ago).
+    fn zero_is_out(&self, k: u64) -> bool {
+        match self.stop.and_then(|s| s.zero_cycle) {
+            Some(zero) => self.last_written_cycle.is_some_and(|w| w >= zero) || k > zero,
+            None => false,
+        }
+    }
+
+    /// Records a fault; the first one is the run's stop reason.
+    #[inline]
+    fn fault(&mut self, k: u64, reason: StopReason) {
+        if !reason.allows_retract() {
+            self.hard_stop = true;
+        }
+        let t_s = self.closed_loop.reference_instants(k).0;
+        match self.stop {
+            None => {
+                self.stop = Some(StopRecord {
+                    reason,
+                    cycle: k,
+                    t_s,
+                    zero_cycle: None,
+                });
+                if let CycleMotion::Surgery(s) = &mut self.motion {
+                    s.pending_abort = reason.runtime_abort();
+                }
+            }
+            Some(first) if first.reason.kind() != reason.kind() => {
+                // A new kind of fault during the on_abort retract stops the retract.
+                if let CycleMotion::Surgery(s) = &mut self.motion
+                    && s.pending_abort.is_none()
+                {
+                    s.pending_abort = reason.runtime_abort();
+                }
+            }
+            Some(_) => {}
+        }
+    }
+
+    /// A sensor event that is not a sample of this cycle.
+    #[inline]
+    fn sensor_event(&mut self, k: u64, event: SensorEvent) {
+        match event {
+            SensorEvent::NodeLost {
+                node, silent_ms, ..
+            } => self.fault(k, StopReason::NodeLost { node, silent_ms }),
+            SensorEvent::Emcy { node, code, .. } if code != 0 => {
+                self.fault(k, StopReason::Emcy { node, code })
+            }
+            SensorEvent::BusError { detail, .. } => {
+                if self.bus_error_detail.is_none() {
+                    self.bus_error_detail = Some(detail);
+                }
+                self.fault(k, StopReason::CanBusError);
+            }
+            // Late samples (counted by the pairing), heartbeats, recoveries, EMCY 0 (a fault
+            // cleared): nothing to do.
+            _ => {}
+        }
+    }
+
+    /// A run-link event.
+    #[inline]
+    fn link_event(&mut self, k: u64, event: LinkEvent) {
+        match event {
+            LinkEvent::DriveWritten {
+                cycle,
+                at,
+                queue_depth,
+                ..
+            } => {
+                let (ring_cycle, sync_at) = self.sync_ring[(cycle as usize) % SYNC_RING];
+                if ring_cycle == cycle
+                    && let Some(sync_at) = sync_at
+                {
+                    self.timing.written(sync_at, at, queue_depth);
+                }
+                self.last_written_cycle = Some(cycle);
+                let written_us = micros_since(self.clock.start(), at);
+                match self.pending.as_mut() {
+                    Some(p) if p.cycle == cycle => p.drive_written_us = Some(written_us),
+                    _ if cycle == k => self.written_now = Some((cycle, written_us)),
+                    _ => {}
+                }
+            }
+            LinkEvent::EmergencyStopWritten { .. } => self.emergency_stop_written = true,
+            LinkEvent::ErrorCode { code: 0, .. } => {}
+            LinkEvent::ErrorCode { code, .. }
+                if code == pum_protocols::gcs::error_code::STOP && self.error_10_expected > 0 =>
+            {
+                // Our own `#24` leaves error 10 ("stopped by command").
+                self.error_10_expected -= 1;
+            }
+            LinkEvent::ErrorCode { code, .. } => self.fault(k, StopReason::BoxError { code }),
+            LinkEvent::PollUnanswered { waited_ms, .. } => {
+                self.fault(k, StopReason::BoxSilent { waited_ms })
+            }
+            LinkEvent::Garbage { got, .. } => self.fault(k, StopReason::SerialGarbage { got }),
+            LinkEvent::WriteFailed { command, .. } => {
+                self.fault(k, StopReason::SerialWriteFailed { command })
+            }
+            LinkEvent::Closed { detail, .. } => self.fault(k, StopReason::SerialClosed { detail }),
+        }
+    }
+
+    /// After the loop: waits (briefly) for the last write stamps and sends the last record.
+    pub(crate) fn flush_records(&mut self) {
+        let until = Instant::now() + Duration::from_millis(50);
+        let last = self.pending.map(|p| p.cycle);
+        while let Some(cycle) = last {
+            if self.last_written_cycle.is_some_and(|w| w >= cycle) {
+                break;
+            }
+            match self.link.events().recv_deadline(until) {
+                Ok(event) => self.link_event(cycle, event),
+                Err(_) => break,
+            }
+        }
+        if let Some(previous) = self.pending.take()
+            && self.records.try_send(previous).is_err()
+        {
+            self.recorder_dropped += 1;
+        }
+    }
+
+    /// The SYNC counter the next cycle will send.
+    pub fn next_counter(&self) -> SyncCounter {
+        self.input.master.next_counter()
+    }
+
+    /// Cycles run so far.
+    pub fn cycles(&self) -> u64 {
+        self.next_k
+    }
+
+    /// The stop so far.
+    pub fn stop(&self) -> Option<StopRecord> {
+        self.stop
+    }
+}
+
+fn micros_since(start: Instant, at: Instant) -> u64 {
+    u64::try_from(at.saturating_duration_since(start).as_micros()).unwrap_or(u64::MAX)
+}

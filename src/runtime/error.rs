@@ -1,0 +1,80 @@
+//! The one error enum of the runtime: what stops a run *before* any motion (the checks of
+//! DESIGN.md "Safety"), or breaks the machinery around it. A fault *during* motion is not an
+//! error: the run stops safely and reports its [`StopReason`](super::StopReason).
+
+use crate::can::CanError;
+use crate::control::ClosedLoopError;
+use crate::gcs::DriverError;
+use crate::surgery::{SequencerError, ValidationError};
+
+/// A run could not start, or its machinery failed.
+#[derive(Debug, thiserror::Error)]
+pub enum RuntimeError {
+    /// The link cannot carry the rate (the link budget's numbers and what to do).
+    #[error("link budget: {0}")]
+    RateTooHigh(String),
+    /// The box could not be reached or refused a setup command.
+    #[error("box: {0}")]
+    Box(#[from] DriverError),
+    /// The CAN bus could not be opened or the master could not send.
+    #[error("CAN: {0}")]
+    Can(#[from] CanError),
+    /// A sensor node sent no heartbeat within the wait.
+    #[error(
+        "no heartbeat from the {nodes} within {waited_ms} ms after NMT start: check the node's \
+         power, the bus termination (120 Ω at both ends), the bit rate (1 Mbit/s) and the node id"
+    )]
+    NoHeartbeat {
+        /// Which node(s): `encoder node (id 1)`, `force node (id 2)`.
+        nodes: String,
+        /// How long the runtime waited.
+        waited_ms: u64,
+    },
+    /// The first samples did not come, or came with a fault flag.
+    #[error("first samples: {0}")]
+    FirstSamples(String),
+    /// The start position, or the motion around it, does not fit the stage's travel.
+    #[error(
+        "travel: {what} spans {low_mm:.4}…{high_mm:.4} mm (with a {margin_mm} mm margin), outside \
+         the box's travel {tmn_mm}…{tmx_mm} mm (TMN?/TMX?)"
+    )]
+    Travel {
+        /// What does not fit (`the reference around the start at 9.0000 mm`).
+        what: String,
+        /// Lowest position needed (mm).
+        low_mm: f64,
+        /// Highest position needed (mm).
+        high_mm: f64,
+        /// The margin added on both sides (mm).
+        margin_mm: f64,
+        /// `TMN?` (mm).
+        tmn_mm: f64,
+        /// `TMX?` (mm).
+        tmx_mm: f64,
+    },
+    /// The procedure does not fit the stage's travel.
+    #[error("procedure: {0}")]
+    ProcedureTravel(#[from] ValidationError),
+    /// The sequencer refused the procedure from the measured start.
+    #[error("procedure: {0}")]
+    Sequencer(#[from] SequencerError),
+    /// The box's error register is not 0 after the setup.
+    #[error("the box reports error {code} {name} ({meaning}) after the setup; nothing moved")]
+    BoxError {
+        /// The code.
+        code: i32,
+        /// Its symbolic name.
+        name: &'static str,
+        /// Its meaning.
+        meaning: &'static str,
+    },
+    /// A run parameter is out of range (rate, duration, amplitude, compensation).
+    #[error("{0}")]
+    BadParameter(String),
+    /// The law could not be built.
+    #[error("law: {0}")]
+    Law(#[from] ClosedLoopError),
+    /// Ctrl-C before the motion began.
+    #[error("interrupted (Ctrl-C) before the motion began; nothing moved")]
+    InterruptedBeforeMotion,
+}

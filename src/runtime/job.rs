@@ -1,0 +1,256 @@
+//! One run into its run folder — what `track`, `surgery` and each experiment of `demo` do:
+//! create the folder, start the recorder (so the setup's serial transcript and CAN frames are
+//! recorded too), run, finish the recorder, read the trace back for the plots and the per-phase
+//! figures, and write `report.md` and `report.json`. The folder is complete whether the run
+//! completed, stopped on a fault, was interrupted, or could not start.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use serde_json::Value;
+
+use super::{MotionSpec, RunResult, RunSpec, RuntimeError};
+use crate::record::{
+    RecordError, Recorder, RecorderConfig, RecorderStats, RunFolder, TraceColumns, read_trace,
+};
+use crate::report::markdown::{run_section, surgery_section, write_markdown};
+use crate::report::run_plots::write_run_plots;
+use crate::report::run_report::{SimulatedFigures, report_json, run_entry, write_json};
+use crate::sim::SimResult;
+use crate::surgery::SurgeryReport;
+
+/// What a job left behind.
+#[derive(Debug)]
+pub struct JobOutcome {
+    /// The folder.
+    pub folder: RunFolder,
+    /// The run, if it started.
+    pub result: Result<RunResult, RuntimeError>,
+    /// What the recorder wrote.
+    pub recorder: RecorderStats,
+    /// The trace read back (None if it could not be read).
+    pub trace: Option<TraceColumns>,
+    /// The surgery report, for a surgery.
+    pub surgery: Option<SurgeryReport>,
+    /// The comparison with the in-process simulation, if one was given.
+    pub simulated: Option<SimulatedFigures>,
+    /// The run's entry of report.json.
+    pub entry: Value,
+    /// The plots written (stems).
+    pub plots: Vec<PathBuf>,
+    /// The report.md section of the run.
+    pub markdown: String,
+    /// Problems writing the reports or plots (the run itself is unaffected).
+    pub report_problems: Vec<String>,
+}
+
+impl JobOutcome {
+    /// The exit status the CLI returns: 0 completed, 1 aborted or failed, 2 bad input.
+    pub fn exit_code(&self) -> u8 {
+        match &self.result {
+            Ok(r) if r.completed() => 0,
+            Ok(_) => 1,
+            Err(
+                RuntimeError::BadParameter(_)
+                | RuntimeError::RateTooHigh(_)
+                | RuntimeError::Travel { .. }
+                | RuntimeError::ProcedureTravel(_),
+            ) => 2,
+            Err(_) => 1,
+        }
+    }
+
+    /// The one line for stderr when the run did not complete.
+    pub fn failure_line(&self) -> Option<String> {
+        match &self.result {
+            Ok(r) => r.abort_line(),
+            Err(e) => Some(format!("the run could not start: {e}")),
+        }
+    }
+}
+
+/// The names of the phase indices of a run's records.
+fn phase_names(spec: &RunSpec) -> Vec<String> {
+    match &spec.motion {
+        MotionSpec::Track(_) => vec!["track".into(), "stopped".into()],
+        MotionSpec::Surgery(p) => {
+            let mut names: Vec<String> = p.steps.iter().map(|s| s.name.clone()).collect();
+            names
+                .extend(["on_abort.hold", "on_abort.retract", "done", "stopped"].map(String::from));
+            names
+        }
+    }
+}
+
+/// Compares the full stack's trace with an in-process simulation of the same run, count by
+/// count and SMO value by SMO value; `shift_mm` is what to add to the simulation's positions to
+/// get stage coordinates (0 for a simulation in stage coordinates, the start position for one
+/// in plant coordinates).
+pub fn compare_with_simulation(
+    trace: &TraceColumns,
+    shift_mm: f64,
+    sim: &SimResult,
+) -> SimulatedFigures {
+    let n = trace.len().min(sim.trace.len());
+    let mut identical = trace.len() == sim.trace.len();
+    let mut max_diff: f64 = 0.0;
+    for k in 0..n {
+        let stack_counts = (trace.position_mm[k] * 1e4).round() as i64;
+        let sim_counts = ((sim.trace[k].position_mm + shift_mm) * 1e4).round() as i64;
+        if stack_counts != sim_counts || trace.smo[k] != sim.trace[k].smo {
+            identical = false;
+        }
+        max_diff = max_diff.max((stack_counts - sim_counts).abs() as f64 * 1e-4);
+    }
+    let m = sim.metrics;
+    SimulatedFigures {
+        e_rms_mm: m.map_or(f64::NAN, |m| m.e_rms_mm),
+        e_max_mm: m.map_or(f64::NAN, |m| m.e_max_mm),
+        samples: m.map_or(0, |m| m.samples),
+        diverged: sim.diverged(),
+        identical_trace: Some(identical),
+        max_position_difference_mm: Some(max_diff),
+    }
+}
+
+/// Runs `spec` into `dir` and writes the folder's reports. `simulation`: an in-process
+/// simulation of the same configuration to compare with, and the shift of its positions to
+/// stage coordinates (see [`compare_with_simulation`]); `published`: the paper's
+/// (e_rms, e_max) for the same cell.
+pub fn run_to_folder(
+    spec: &RunSpec,
+    dir: &Path,
+    title: &str,
+    simulation: Option<(&SimResult, f64)>,
+    published: Option<(f64, f64)>,
+) -> Result<JobOutcome, RecordError> {
+    let folder = RunFolder::create(dir)?;
+    let config = RecorderConfig::new(spec.can.candump_iface(), phase_names(spec));
+    let (recorder, links) = Recorder::start(&folder, config)?;
+    let result = super::run(spec, &links);
+    drop(links);
+    let recorder_stats = recorder.finish()?;
+    let mut problems = Vec::new();
+    if let Some(e) = &recorder_stats.write_error {
+        problems.push(format!("recording: {e}"));
+    }
+    let trace = match read_trace(&folder.trace()) {
+        Ok(t) => Some(t),
+        Err(e) => {
+            problems.push(e.to_string());
+            None
+        }
+    };
+    let mut surgery = None;
+    let mut simulated = None;
+    let mut plots = Vec::new();
+    let mut markdown = String::new();
+    let entry = match &result {
+        Ok(r) => {
+            if let (Some(run), Some(t)) = (&r.surgery, &trace) {
+                match run.sequencer.report(&t.t_s, &t.error_mm) {
+                    Ok(report) => surgery = Some(report),
+                    Err(e) => problems.push(format!("surgery report: {e}")),
+                }
+            }
+            if let (Some((sim, shift_mm)), Some(t)) = (simulation, &trace) {
+                simulated = Some(compare_with_simulation(t, shift_mm, sim));
+            }
+            if let Some(t) = trace.as_ref().filter(|t| !t.is_empty()) {
+                match write_run_plots(&folder, title, t, r.surgery.is_some()) {
+                    Ok(p) => plots = p,
+                    Err(e) => problems.push(format!("plots: {e}")),
+                }
+            }
+            markdown = run_section("##", title, r, simulated.as_ref(), &plots, ".");
+            if let (Some(report), Some(run)) = (&surgery, &r.surgery) {
+                let events: Vec<String> = run
+                    .events
+                    .iter()
+                    .map(|e| describe_event(&run.sequencer, e))
+                    .collect();
+                markdown.push_str(&surgery_section("###", report, &events));
+            }
+            let mut entry = run_entry(r, None, simulated.as_ref(), published);
+            entry["trace_rows"] = recorder_stats.trace_rows.into();
+            entry
+        }
+        Err(e) => {
+            let _ = writeln!(
+                markdown,
+                "## {title}\n\n**The run could not start**: {e}\n\nNothing moved. The serial \
+                 transcript and the CAN log of the attempt are in this folder.\n"
+            );
+            serde_json::json!({
+                "name": title,
+                "completed": false,
+                "error": e.to_string(),
+                "recorder_dropped": 0,
+            })
+        }
+    };
+    if !problems.is_empty() {
+        let _ = writeln!(markdown, "Report problems: {}\n", problems.join("; "));
+    }
+    let json = report_json(vec![entry.clone()], surgery.as_ref(), serde_json::json!({}));
+    let mut top = format!("# pum-bridge run: {title}\n\n");
+    top.push_str(&markdown.replacen(&format!("## {title}\n\n"), "", 1));
+    if let Err(e) = write_json(&folder.report_json(), &json) {
+        problems.push(format!("report.json: {e}"));
+    }
+    if let Err(e) = write_markdown(&folder.report_md(), &top) {
+        problems.push(format!("report.md: {e}"));
+    }
+    Ok(JobOutcome {
+        folder,
+        result,
+        recorder: recorder_stats,
+        trace,
+        surgery,
+        simulated,
+        entry,
+        plots,
+        markdown,
+        report_problems: problems,
+    })
+}
+
+/// An event in words.
+fn describe_event(
+    sequencer: &crate::surgery::Sequencer,
+    e: &crate::surgery::SequencerEvent,
+) -> String {
+    use crate::surgery::SequencerEvent as E;
+    match *e {
+        E::PhaseStarted { step, t_s } => {
+            format!("{t_s:.3} s: step `{}` begins", sequencer.step_name(step))
+        }
+        E::Triggered {
+            step,
+            trigger,
+            then,
+            t_s,
+            force_n,
+            position_mm,
+            ..
+        } => format!(
+            "{t_s:.3} s: step `{}` trigger {} fired ({}) at {position_mm:.4} mm, {force_n:.6} N",
+            sequencer.step_name(step),
+            trigger + 1,
+            then.name()
+        ),
+        E::Aborted { t_s, reason, .. } => {
+            format!("{t_s:.3} s: ABORT: {}", sequencer.describe(&reason))
+        }
+        E::Completed { t_s } => format!("{t_s:.3} s: completed"),
+        E::RetractStarted {
+            t_s,
+            from_mm,
+            to_mm,
+            duration_s,
+        } => format!(
+            "{t_s:.3} s: on_abort retract from {from_mm:.4} to {to_mm:.4} mm in {duration_s:.3} s"
+        ),
+        E::RetractFinished { t_s } => format!("{t_s:.3} s: retract finished"),
+    }
+}

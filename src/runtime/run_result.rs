@@ -1,0 +1,157 @@
+//! What a run did: the setup it found, the figures, the stop, the shutdown — everything the
+//! report is written from.
+
+use serde::Serialize;
+
+use super::realtime::RealtimeReport;
+use super::{Pace, RunTiming, StopReason, Wave};
+use crate::can::{BusInfo, BusStats, SensorRxStats};
+use crate::control::ControllerConfig;
+use crate::gcs::{BoxInfo, DriverStats, LinkBudget, RunLinkStats, SerialLink};
+use crate::report::RunMetrics;
+use crate::surgery::{AbortAction, Sequencer, SequencerError, SequencerEvent};
+
+/// Where and why the run stopped early.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StopRecord {
+    /// Why.
+    pub reason: StopReason,
+    /// The cycle that detected it.
+    pub cycle: u64,
+    /// Its time (s).
+    pub t_s: f64,
+    /// The cycle whose output was the zero drive (the motor stopped).
+    pub zero_cycle: Option<u64>,
+}
+
+/// How the delay was compensated, and why.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CompensationReport {
+    /// What was asked: `auto`, `off` or a number.
+    pub requested: String,
+    /// The delay the law compensates (samples).
+    pub applied_samples: f64,
+    /// Why that number.
+    pub note: String,
+}
+
+/// The surgery part of a run, for the report.
+#[derive(Debug, Clone)]
+pub struct SurgeryRun {
+    /// The sequencer at the end (timeline, contact, status).
+    pub sequencer: Sequencer,
+    /// Every event, in order (up to the buffer's capacity).
+    pub events: Vec<SequencerEvent>,
+    /// Events that did not fit the buffer (none expected).
+    pub events_dropped: u64,
+    /// The on_abort actions executed, with their time (s).
+    pub actions: Vec<(f64, AbortAction)>,
+    /// Why the on_abort retract was refused, if it was.
+    pub retract_refused: Option<SequencerError>,
+}
+
+/// What the shutdown did.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct ShutdownReport {
+    /// One line per step: done, or why not.
+    pub steps: Vec<String>,
+    /// `#24` went out.
+    pub emergency_stop_written: bool,
+    /// The last `ERR?` answer, if the box answered.
+    pub final_error_code: Option<i32>,
+}
+
+/// Everything a run did.
+#[derive(Debug, Clone)]
+pub struct RunResult {
+    /// The box as found.
+    pub box_info: BoxInfo,
+    /// The bus.
+    pub bus: BusInfo,
+    /// The link to the box.
+    pub link: SerialLink,
+    /// Its budget at the rate.
+    pub budget: LinkBudget,
+    /// The rate (Hz).
+    pub rate_hz: f64,
+    /// The pace.
+    pub pace: Pace,
+    /// The law as it ran (period, ESO bandwidth, compensation).
+    pub controller: ControllerConfig,
+    /// The compensation and why.
+    pub compensation: CompensationReport,
+    /// SCHED_FIFO / mlockall / timer slack notes.
+    pub realtime: RealtimeReport,
+    /// The wave (None for surgery).
+    pub wave: Option<Wave>,
+    /// Its amplitude (mm).
+    pub amplitude_mm: Option<f64>,
+    /// Its frequency (Hz).
+    pub frequency_hz: Option<f64>,
+    /// Where the run started (the law's origin) (mm).
+    pub start_position_mm: f64,
+    /// The run's position window (mm).
+    pub window_mm: (f64, f64),
+    /// Cycles planned.
+    pub planned_cycles: u64,
+    /// Cycles run.
+    pub cycles: u64,
+    /// Wall time of the motion (s).
+    pub wall_time_s: f64,
+    /// e_rms, e_max, saturation, chatter over the window after the first reference period.
+    pub metrics: Option<RunMetrics>,
+    /// Timing figures.
+    pub timing: RunTiming,
+    /// The stop, if the run did not complete.
+    pub stop: Option<StopRecord>,
+    /// The CAN transport's error text, if it failed.
+    pub bus_error_detail: Option<String>,
+    /// The surgery, if it was one.
+    pub surgery: Option<SurgeryRun>,
+    /// The shutdown.
+    pub shutdown: ShutdownReport,
+    /// Run-link counters.
+    pub link_stats: RunLinkStats,
+    /// Driver counters (setup and shutdown).
+    pub driver_stats: DriverStats,
+    /// CAN rx counters.
+    pub rx_stats: Option<SensorRxStats>,
+    /// Transport counters.
+    pub bus_stats: Option<BusStats>,
+    /// Log entries the recorder's CAN and serial channels refused.
+    pub log_entries_dropped: u64,
+}
+
+impl RunResult {
+    /// True when the run did everything it was asked and nothing stopped it.
+    pub fn completed(&self) -> bool {
+        self.stop.is_none()
+    }
+
+    /// The one line for stderr and the reports: why the run stopped (None: completed).
+    pub fn abort_line(&self) -> Option<String> {
+        let stop = self.stop?;
+        let surgery_reason = self.surgery.as_ref().and_then(|s| {
+            s.sequencer
+                .abort_reason()
+                .map(|(_, r)| s.sequencer.describe(&r))
+        });
+        let what = match (stop.reason, surgery_reason) {
+            (StopReason::ProcedureAborted, Some(text)) => format!("the procedure aborted: {text}"),
+            (reason, _) => reason.to_string(),
+        };
+        let detail = self
+            .bus_error_detail
+            .as_deref()
+            .map(|d| format!(" ({d})"))
+            .unwrap_or_default();
+        let zero = stop
+            .zero_cycle
+            .map(|z| format!("; output 0 at cycle {z}"))
+            .unwrap_or_default();
+        Some(format!(
+            "aborted at cycle {} (t = {:.3} s): {what}{detail}{zero}",
+            stop.cycle, stop.t_s
+        ))
+    }
+}

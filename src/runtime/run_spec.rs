@@ -1,0 +1,200 @@
+//! What a run is asked to do: where the box and the sensors are, the rate and pace, the law,
+//! the delay compensation, the motion (a reference to track or a surgical procedure), and the
+//! safety settings.
+
+use std::fmt;
+use std::path::PathBuf;
+use std::str::FromStr;
+use std::time::Duration;
+
+use super::Pace;
+use super::realtime::RealtimeRequest;
+use crate::can::CanSpec;
+use crate::control::{GainSet, LawKind};
+use crate::gcs::SerialLink;
+use crate::reference::{Reference, Sine, Step, Triangle};
+use crate::sim::Compensation;
+use crate::surgery::Procedure;
+
+/// The wave of `track`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Wave {
+    /// A sin 2πft around the start.
+    Sine,
+    /// The triangle of the same phase (slope +4Af first).
+    Triangle,
+    /// A step of +A at half the period 1/(2f) after the start.
+    Step,
+}
+
+impl Wave {
+    /// `sine`, `triangle` or `step`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Wave::Sine => "sine",
+            Wave::Triangle => "triangle",
+            Wave::Step => "step",
+        }
+    }
+
+    /// The reference around `offset_mm` (absolute stage coordinates).
+    pub fn reference(self, amplitude_mm: f64, frequency_hz: f64, offset_mm: f64) -> Reference {
+        match self {
+            Wave::Sine => Sine {
+                offset_mm,
+                ..Sine::new(amplitude_mm, frequency_hz)
+            }
+            .into(),
+            Wave::Triangle => Triangle {
+                offset_mm,
+                ..Triangle::new(amplitude_mm, frequency_hz)
+            }
+            .into(),
+            Wave::Step => Step::new(
+                offset_mm,
+                offset_mm + amplitude_mm,
+                0.5 / frequency_hz.max(f64::MIN_POSITIVE),
+            )
+            .into(),
+        }
+    }
+
+    /// The lowest and highest position of the wave relative to its offset (mm).
+    pub fn extent_mm(self, amplitude_mm: f64) -> (f64, f64) {
+        match self {
+            Wave::Sine | Wave::Triangle => (-amplitude_mm.abs(), amplitude_mm.abs()),
+            Wave::Step => (amplitude_mm.min(0.0), amplitude_mm.max(0.0)),
+        }
+    }
+}
+
+impl fmt::Display for Wave {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for Wave {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "sine" => Ok(Wave::Sine),
+            "triangle" => Ok(Wave::Triangle),
+            "step" => Ok(Wave::Step),
+            _ => Err(format!(
+                "unknown wave `{s}`: expected sine, triangle or step"
+            )),
+        }
+    }
+}
+
+/// A reference to track, around the position where the run starts.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrackSpec {
+    /// The wave.
+    pub wave: Wave,
+    /// Its amplitude (mm).
+    pub amplitude_mm: f64,
+    /// Its frequency (Hz).
+    pub frequency_hz: f64,
+    /// How long (s).
+    pub duration_s: f64,
+}
+
+/// What the motion is.
+#[derive(Debug, Clone)]
+pub enum MotionSpec {
+    /// `track`.
+    Track(TrackSpec),
+    /// `surgery`: the sequencer supplies the reference.
+    Surgery(Box<Procedure>),
+}
+
+/// Safety settings of the cycle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SafetyConfig {
+    /// Missing samples in a row held per node before the run stops (DESIGN.md: once).
+    pub max_consecutive_misses: u32,
+    /// The run's position window extends the reference's extent by this on both sides (mm):
+    /// the offline simulation's divergence limit (`sim::DEFAULT_DIVERGENCE_MM`).
+    pub window_margin_mm: f64,
+}
+
+impl Default for SafetyConfig {
+    fn default() -> Self {
+        SafetyConfig {
+            max_consecutive_misses: 1,
+            window_margin_mm: crate::sim::DEFAULT_DIVERGENCE_MM,
+        }
+    }
+}
+
+/// Everything a run needs.
+#[derive(Debug, Clone)]
+pub struct RunSpec {
+    /// The box's serial port.
+    pub port: PathBuf,
+    /// USB or RS-232 at a baud.
+    pub link: SerialLink,
+    /// The sensor nodes' bus.
+    pub can: CanSpec,
+    /// Cycle rate (Hz).
+    pub rate_hz: f64,
+    /// Wall clock or lockstep mock.
+    pub pace: Pace,
+    /// `auto`, `off` or a number of samples.
+    pub compensate: Compensation,
+    /// Run even if the link budget refuses the rate.
+    pub force_rate: bool,
+    /// SCHED_FIFO, mlockall.
+    pub realtime: RealtimeRequest,
+    /// The law.
+    pub law: LawKind,
+    /// Its gains.
+    pub gains: GainSet,
+    /// What moves.
+    pub motion: MotionSpec,
+    /// Sample rules.
+    pub safety: SafetyConfig,
+    /// How long to measure the naive `thread::sleep` loop before the run (realtime pace only).
+    pub naive_baseline: Duration,
+    /// How long to wait for both heartbeats after NMT start.
+    pub heartbeat_wait: Duration,
+}
+
+impl RunSpec {
+    /// The share of the period a cycle waits for its samples in realtime pace (DESIGN.md: a
+    /// short sample deadline). After the samples the cycle needs a few µs for the law and the
+    /// hand-over, and the next deadline's last 200 µs are spun: 80 % leaves that. Measured
+    /// against the realtime mock over ptys on the 2-core development VM: SYNC → both samples
+    /// p50 ≈ 220 µs, p99 ≈ 650 µs (a 60 % deadline missed 1–3 % of the samples).
+    pub const SAMPLE_DEADLINE_FRACTION: f64 = 0.8;
+    /// How long a cycle waits for its first sample in free pace: a lockstep mock stands still
+    /// until the samples are taken, so a long wait loses nothing and keeps the run deterministic
+    /// on a loaded machine. Longer than the mock's own wait for a drive value (250 ms), so a box
+    /// that stops executing drives shows up as a silent box, not as lost samples.
+    pub const FREE_PACE_SAMPLE_WAIT: Duration = Duration::from_millis(400);
+    /// In free pace, once one node's sample is in, how long the other's may take: a lockstep
+    /// mock sends both TPDOs of a SYNC back to back, so a sample that is not there by then is
+    /// missing (and the hold-once rule, not the 300 ms heartbeat timeout, sees a lost node).
+    pub const FREE_PACE_PARTNER_WAIT: Duration = Duration::from_millis(20);
+
+    /// The sample deadline after the SYNC.
+    pub fn sample_wait(&self) -> Duration {
+        match self.pace {
+            Pace::Realtime => {
+                Duration::from_secs_f64(Self::SAMPLE_DEADLINE_FRACTION / self.rate_hz)
+            }
+            Pace::Free => Self::FREE_PACE_SAMPLE_WAIT,
+        }
+    }
+
+    /// How long the second sample of a cycle may take after the first.
+    pub fn partner_wait(&self) -> Duration {
+        match self.pace {
+            Pace::Realtime => self.sample_wait(),
+            Pace::Free => Self::FREE_PACE_PARTNER_WAIT,
+        }
+    }
+}

@@ -1,0 +1,497 @@
+//! Before any motion (DESIGN.md "Safety"): the link budget, the box, the sensors with both
+//! heartbeats, the first samples, the travel limits, servo off, output 0, `ERR?` = 0; then the
+//! law and the cycle are built around the measured start position.
+
+use std::time::{Duration, Instant};
+
+use pum_protocols::can::{EncoderStatus, ForceStatus, Node};
+use pum_protocols::gcs::drive::{SMO_FULL_SCALE, volts_from_smo};
+
+use super::cycle::{CycleMotion, MotionRun, SurgeryCycle, TRACK_STOPPED_PHASE};
+use super::realtime::RealtimeReport;
+use super::run_result::CompensationReport;
+use super::sample_guard::SampleGuard;
+use super::timing::MicrosHistogram;
+use super::timing_figures::measure_naive_sleep;
+use super::{MotionSpec, Pace, RunSpec, RuntimeError, interrupt};
+use crate::can::heartbeat::{NODES, node_index};
+use crate::can::{SamplePairing, SensorEvent, SensorInput, SensorRxConfig, SensorRxStats};
+use crate::control::{
+    ClosedLoop, ControllerConfig, DelaySamples, MAX_DELAY_SAMPLES, SamplePeriod, eso,
+};
+use crate::gcs::link_budget::DEFAULT_ERROR_POLL;
+use crate::gcs::{BoxInfo, C867, DriverConfig, LinkBudget, RunLinkConfig, Verdict};
+use crate::record::RecorderLinks;
+use crate::report::MetricsAccumulator;
+use crate::sim::{Compensation, SimRun};
+use crate::surgery::{AbortSequence, Sequencer};
+
+/// How long the first samples may take, per try (three tries).
+const FIRST_SAMPLE_WAIT: Duration = Duration::from_millis(200);
+
+/// Longest run accepted (s): an hour at 1 kHz is 3.6 M trace rows (~400 MB of CSV).
+pub const MAX_DURATION_S: f64 = 3600.0;
+
+/// The box and the sensors, connected and checked; nothing has moved.
+#[derive(Debug)]
+pub struct Connected {
+    /// The driver (setup phase).
+    pub driver: C867,
+    /// The sensors.
+    pub input: SensorInput,
+    /// The box as found.
+    pub box_info: BoxInfo,
+    /// The link budget at the rate.
+    pub budget: LinkBudget,
+    /// The first encoder sample (mm): the law's origin.
+    pub start_position_mm: f64,
+    /// The first force sample (N).
+    pub start_force_n: f64,
+}
+
+/// What the report needs from the setup, beside the result of the motion.
+#[derive(Debug, Clone)]
+pub struct RunContext {
+    /// The box.
+    pub box_info: BoxInfo,
+    /// The budget.
+    pub budget: LinkBudget,
+    /// The law as it runs.
+    pub controller: ControllerConfig,
+    /// The compensation.
+    pub compensation: CompensationReport,
+    /// Start position (mm).
+    pub start_position_mm: f64,
+    /// The run's position window (mm).
+    pub window_mm: (f64, f64),
+    /// Cycles planned.
+    pub planned_cycles: u64,
+    /// The naive sleep loop's period error, if measured.
+    pub naive: Option<MicrosHistogram>,
+    /// Real-time settings (filled by the session).
+    pub realtime: RealtimeReport,
+    /// Rx counters at the start of the motion (for the bus load of the run).
+    pub rx_at_start: SensorRxStats,
+    /// SYNCs sent before the motion.
+    pub syncs_at_start: u64,
+    /// The bus as opened.
+    pub bus: Option<crate::can::BusInfo>,
+}
+
+fn check_parameters(spec: &RunSpec) -> Result<(), RuntimeError> {
+    let bad = |text: String| Err(RuntimeError::BadParameter(text));
+    if !(spec.rate_hz.is_finite() && spec.rate_hz >= 1.0 && spec.rate_hz <= 10_000.0) {
+        return bad(format!(
+            "--rate {} Hz: expected 1…10000 Hz (the paper runs 1000)",
+            spec.rate_hz
+        ));
+    }
+    if let MotionSpec::Track(t) = &spec.motion {
+        if !(t.amplitude_mm.is_finite() && t.amplitude_mm > 0.0 && t.amplitude_mm <= 9.0) {
+            return bad(format!(
+                "--amp {} mm: expected a positive amplitude of at most 9 mm (half the M-663's travel)",
+                t.amplitude_mm
+            ));
+        }
+        if !(t.frequency_hz.is_finite()
+            && t.frequency_hz > 0.0
+            && t.frequency_hz <= spec.rate_hz / 10.0)
+        {
+            return bad(format!(
+                "--freq {} Hz: expected a positive frequency of at most a tenth of the rate ({} Hz)",
+                t.frequency_hz,
+                spec.rate_hz / 10.0
+            ));
+        }
+        if !(t.duration_s.is_finite()
+            && t.duration_s * spec.rate_hz >= 1.0
+            && t.duration_s <= MAX_DURATION_S)
+        {
+            return bad(format!(
+                "--duration {} s: expected at least one cycle and at most {MAX_DURATION_S} s",
+                t.duration_s
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Budget, box, sensors, first samples. Refuses with a message that names what is wrong.
+pub fn connect(spec: &RunSpec, links: &RecorderLinks) -> Result<Connected, RuntimeError> {
+    check_parameters(spec)?;
+    let budget = LinkBudget::compute(spec.link, spec.rate_hz, Some(DEFAULT_ERROR_POLL));
+    match budget.verdict {
+        Verdict::Refused if !spec.force_rate => {
+            return Err(RuntimeError::RateTooHigh(budget.refusal_message()));
+        }
+        Verdict::Refused => log::warn!("{} (forced)", budget.refusal_message()),
+        Verdict::Marginal => log::warn!("{}", budget.summary()),
+        Verdict::Fits => log::info!("{}", budget.summary()),
+    }
+    let config = DriverConfig {
+        transcript: Some(links.serial.clone()),
+        ..DriverConfig::default()
+    };
+    let mut driver = C867::connect(&spec.port, spec.link, config)?;
+    let box_info = driver.box_info()?;
+    log::info!(
+        "box {} {} (firmware {}), stage {}, travel {}…{} mm, max output {}",
+        box_info.model,
+        box_info.serial_number,
+        box_info.firmware,
+        box_info.stage,
+        box_info.travel.min_mm,
+        box_info.travel.max_mm,
+        box_info.max_motor_output
+    );
+    let rx_config = SensorRxConfig {
+        log: Some(links.can.clone()),
+        ..SensorRxConfig::default()
+    };
+    let mut input = SensorInput::connect(&spec.can, rx_config)?;
+    wait_for_heartbeats(&input, spec.heartbeat_wait)?;
+    if interrupt::interrupts() > 0 {
+        return Err(RuntimeError::InterruptedBeforeMotion);
+    }
+    let (start_position_mm, start_force_n) = first_samples(&mut input)?;
+    log::info!("start at {start_position_mm:.4} mm, force {start_force_n:.6} N");
+    Ok(Connected {
+        driver,
+        input,
+        box_info,
+        budget,
+        start_position_mm,
+        start_force_n,
+    })
+}
+
+fn wait_for_heartbeats(input: &SensorInput, wait: Duration) -> Result<(), RuntimeError> {
+    let until = Instant::now() + wait;
+    let mut heard = [false; 2];
+    while !heard.iter().all(|&h| h) {
+        match input.rx.events().recv_deadline(until) {
+            Ok(SensorEvent::Heartbeat { node, .. } | SensorEvent::NodeRecovered { node, .. }) => {
+                heard[node_index(node)] = true;
+            }
+            Ok(SensorEvent::BusError { detail, .. }) => {
+                return Err(RuntimeError::FirstSamples(format!(
+                    "the CAN transport failed while waiting for heartbeats: {detail}"
+                )));
+            }
+            Ok(_) => {}
+            Err(_) => break,
+        }
+    }
+    let missing: Vec<&str> = NODES
+        .into_iter()
+        .filter(|&n| !heard[node_index(n)])
+        .map(node_name)
+        .collect();
+    if missing.is_empty() {
+        Ok(())
+    } else {
+        Err(RuntimeError::NoHeartbeat {
+            nodes: missing.join(" and the "),
+            waited_ms: wait.as_millis() as u64,
+        })
+    }
+}
+
+fn node_name(node: Node) -> &'static str {
+    match node {
+        Node::Encoder => "encoder node (id 1)",
+        Node::ForceSensor => "force node (id 2)",
+    }
+}
+
+/// One SYNC, both samples (three tries): the start position and force.
+fn first_samples(input: &mut SensorInput) -> Result<(f64, f64), RuntimeError> {
+    let mut pairing = SamplePairing::new();
+    let mut missing = String::new();
+    for _ in 0..3 {
+        let sent = input.master.send_sync()?;
+        pairing.begin(sent.counter);
+        let until = sent.at + FIRST_SAMPLE_WAIT;
+        while !pairing.is_complete() {
+            match input.rx.events().recv_deadline(until) {
+                Ok(event) => {
+                    pairing.offer(&event);
+                }
+                Err(_) => break,
+            }
+        }
+        let Some(samples) = pairing.close() else {
+            continue;
+        };
+        match (samples.encoder, samples.force) {
+            (Some(e), Some(f)) => {
+                if e.status.contains(EncoderStatus::SENSOR_FAULT) {
+                    return Err(RuntimeError::FirstSamples(
+                        "the encoder node (id 1) reports a sensor fault".into(),
+                    ));
+                }
+                if f.status.contains(ForceStatus::SENSOR_FAULT) {
+                    return Err(RuntimeError::FirstSamples(
+                        "the force node (id 2) reports a sensor fault".into(),
+                    ));
+                }
+                if f.status.contains(ForceStatus::OVERLOAD) {
+                    return Err(RuntimeError::FirstSamples(
+                        "the force node (id 2) reports overload".into(),
+                    ));
+                }
+                return Ok((e.position_mm, f.force_n));
+            }
+            (e, f) => {
+                missing = [
+                    (e.is_none(), "the encoder node (id 1)"),
+                    (f.is_none(), "the force node (id 2)"),
+                ]
+                .into_iter()
+                .filter_map(|(m, n)| m.then_some(n))
+                .collect::<Vec<_>>()
+                .join(" and ");
+            }
+        }
+    }
+    Err(RuntimeError::FirstSamples(format!(
+        "no sample from {missing} in three SYNCs ({} ms each): is it operational and mapped to TPDO1 on SYNC?",
+        FIRST_SAMPLE_WAIT.as_millis()
+    )))
+}
+
+/// The delay the law compensates, and why.
+fn compensation(spec: &RunSpec, budget: &LinkBudget) -> Result<CompensationReport, RuntimeError> {
+    let (samples, note) = match (spec.compensate, spec.pace) {
+        (Compensation::Off, _) => (0.0, "off: the laws as printed".to_owned()),
+        (Compensation::Samples(d), _) => {
+            (d.samples(), format!("{} samples, as given", d.samples()))
+        }
+        (Compensation::Auto, Pace::Realtime) => (
+            budget.expected_delay_samples.min(MAX_DELAY_SAMPLES),
+            format!(
+                "auto: the link's expected delay, {:.3} ms = {:.3} samples ({})",
+                budget.expected_delay_s * 1e3,
+                budget.expected_delay_samples,
+                budget.link
+            ),
+        ),
+        (Compensation::Auto, Pace::Free) => (
+            0.0,
+            "auto in free pace: 0 — the delay of a lockstep mock is virtual (its --apply-delay) \
+             and cannot be measured; give --compensate SAMPLES to compensate it"
+                .to_owned(),
+        ),
+    };
+    DelaySamples::new(samples).map_err(|e| RuntimeError::BadParameter(e.to_string()))?;
+    Ok(CompensationReport {
+        requested: spec.compensate.to_string(),
+        applied_samples: samples,
+        note,
+    })
+}
+
+/// Checks the travel, switches the servo off and the output to 0, builds the law and the cycle
+/// around the start position, and starts the run link. Nothing moves yet.
+pub fn prepare_motion(
+    spec: &RunSpec,
+    connected: Connected,
+    links: &RecorderLinks,
+) -> Result<(MotionRun, RunContext), RuntimeError> {
+    let Connected {
+        mut driver,
+        input,
+        box_info,
+        budget,
+        start_position_mm,
+        start_force_n,
+    } = connected;
+    let travel = box_info.travel;
+    if !travel.contains(start_position_mm) {
+        return Err(RuntimeError::Travel {
+            what: "the start position".into(),
+            low_mm: start_position_mm,
+            high_mm: start_position_mm,
+            margin_mm: 0.0,
+            tmn_mm: travel.min_mm,
+            tmx_mm: travel.max_mm,
+        });
+    }
+    let period = SamplePeriod::from_rate_hz(spec.rate_hz)
+        .map_err(|e| RuntimeError::BadParameter(e.to_string()))?;
+    let compensation = compensation(spec, &budget)?;
+    let mut controller = ControllerConfig {
+        sample_period: period,
+        delay_compensation: DelaySamples::new(compensation.applied_samples)
+            .map_err(|e| RuntimeError::BadParameter(e.to_string()))?,
+        ..ControllerConfig::new(spec.law, spec.gains)
+    };
+    if spec.rate_hz < 1000.0 {
+        // The forward-Euler ESO at 150 Hz chatters below ≈ 950 Hz (control::eso).
+        controller.eso_bandwidth_hz = eso::bandwidth_for_rate_hz(period);
+    }
+    let margin = spec.safety.window_margin_mm;
+    let ts_s = period.seconds();
+    let (closed_loop, motion, window_mm, planned_cycles, metrics_start_s, stopped_phase) =
+        match &spec.motion {
+            MotionSpec::Track(t) => {
+                let (lo, hi) = t.wave.extent_mm(t.amplitude_mm);
+                let (low_mm, high_mm) = (
+                    start_position_mm + lo - margin,
+                    start_position_mm + hi + margin,
+                );
+                if !(travel.contains(low_mm) && travel.contains(high_mm)) {
+                    return Err(RuntimeError::Travel {
+                        what: format!(
+                            "the {} of ±{} mm around the start at {start_position_mm:.4} mm",
+                            t.wave, t.amplitude_mm
+                        ),
+                        low_mm: start_position_mm + lo,
+                        high_mm: start_position_mm + hi,
+                        margin_mm: margin,
+                        tmn_mm: travel.min_mm,
+                        tmx_mm: travel.max_mm,
+                    });
+                }
+                let reference = t
+                    .wave
+                    .reference(t.amplitude_mm, t.frequency_hz, start_position_mm);
+                let cycles = (t.duration_s / ts_s).round() as u64;
+                // The same window as the offline simulation of the same run.
+                let window_start_s =
+                    SimRun::new(controller, reference.clone(), t.duration_s).window_start_s();
+                let cycle = ClosedLoop::new(&controller, reference, start_position_mm)?;
+                (
+                    cycle,
+                    CycleMotion::Track,
+                    (low_mm, high_mm),
+                    cycles,
+                    window_start_s,
+                    TRACK_STOPPED_PHASE,
+                )
+            }
+            MotionSpec::Surgery(procedure) => {
+                procedure.check_stage_travel(travel.min_mm, travel.max_mm)?;
+                let sequencer = Sequencer::new((**procedure).clone(), start_position_mm, period)?;
+                let on_abort_s: f64 = procedure
+                    .on_abort
+                    .actions
+                    .iter()
+                    .map(|a| match *a {
+                        crate::surgery::AbortAction::Hold { duration_s } => duration_s,
+                        crate::surgery::AbortAction::Retract { velocity_mm_s, .. } => {
+                            crate::reference::PointToPoint::shortest_duration_s(
+                                procedure.limits.travel_max_mm - procedure.limits.travel_min_mm,
+                                velocity_mm_s,
+                                procedure.limits.acceleration_max_mm_s2,
+                            )
+                        }
+                        _ => 0.0,
+                    })
+                    .sum();
+                let limit_s = sequencer.plan().worst_case_duration_s + on_abort_s + 1.0;
+                let steps = procedure.steps.len() as u16;
+                let cycle = ClosedLoop::with_external_reference(&controller, start_position_mm)?;
+                let surgery = SurgeryCycle {
+                    sequencer,
+                    on_abort: AbortSequence::new(),
+                    actions: procedure.on_abort.actions.clone(),
+                    events: Vec::with_capacity(1024),
+                    events_dropped: 0,
+                    executed: Vec::with_capacity(64),
+                    retract_refused: None,
+                    pending_abort: None,
+                    hold_phase: steps,
+                };
+                (
+                    cycle,
+                    CycleMotion::Surgery(Box::new(surgery)),
+                    (travel.min_mm, travel.max_mm),
+                    (limit_s / ts_s).ceil() as u64,
+                    0.0,
+                    steps + 3,
+                )
+            }
+        };
+    // The box's clamp on |SMO| (parameter 0x9; 32767 in the reference means "full scale").
+    let bound = box_info.max_motor_output.clamp(1, SMO_FULL_SCALE);
+    let closed_loop = closed_loop.with_drive_bound_smo(bound)?;
+
+    // Open loop, output 0, a clean error register.
+    driver.set_servo(false)?;
+    driver.set_open_loop_output(0)?;
+    let error = driver.error()?;
+    if !error.is_ok() {
+        return Err(RuntimeError::BoxError {
+            code: error.code,
+            name: error.name,
+            meaning: error.meaning,
+        });
+    }
+    if interrupt::interrupts() > 0 {
+        return Err(RuntimeError::InterruptedBeforeMotion);
+    }
+    let naive = match spec.pace {
+        Pace::Realtime if !spec.naive_baseline.is_zero() => Some(measure_naive_sleep(
+            period_duration(spec.rate_hz),
+            spec.naive_baseline,
+        )),
+        _ => None,
+    };
+    let rx_at_start = input.rx.stats();
+    let bus_info = input.info.clone();
+    let syncs_at_start = input.master.syncs_sent();
+    let link = driver.into_run_link(RunLinkConfig {
+        transcript: Some(links.serial.clone()),
+        ..RunLinkConfig::default()
+    })?;
+    let guard = SampleGuard::new(
+        spec.safety.max_consecutive_misses,
+        start_position_mm,
+        start_force_n,
+        window_mm.0,
+        window_mm.1,
+    );
+    let metrics = MetricsAccumulator::new(metrics_start_s, volts_from_smo(bound));
+    let run = MotionRun::new(
+        input,
+        link,
+        links.cycles.clone(),
+        spec.pace,
+        period_duration(spec.rate_hz),
+        spec.sample_wait(),
+        spec.partner_wait(),
+        closed_loop,
+        motion,
+        guard,
+        metrics,
+        planned_cycles,
+        stopped_phase,
+    );
+    Ok((
+        run,
+        RunContext {
+            box_info,
+            budget,
+            controller,
+            compensation,
+            start_position_mm,
+            window_mm,
+            planned_cycles,
+            naive,
+            realtime: RealtimeReport {
+                notes: Vec::new(),
+                fifo: false,
+                memory_locked: false,
+            },
+            rx_at_start,
+            syncs_at_start,
+            bus: Some(bus_info),
+        },
+    ))
+}
+
+/// The period of `rate_hz` as a `Duration`, to the nanosecond.
+pub fn period_duration(rate_hz: f64) -> Duration {
+    Duration::from_nanos((1e9 / rate_hz).round() as u64)
+}

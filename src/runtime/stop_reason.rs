@@ -1,0 +1,244 @@
+//! Why a run stopped before its end, and how fast each fault stops the motor.
+//!
+//! Stopping = the cycle that detects the fault hands the writer `SMO 1 0` instead of the law's
+//! value, `#24` follows as soon as that zero is written (the writer serves `#24` ahead of queued
+//! values, so it is sent only after the zero left), and for surgery the procedure's on_abort
+//! sequence runs (hold, controlled retract when the sensors are healthy). Cycles from the
+//! fault to the zero drive, at 1 kHz:
+//!
+//! | fault | detected | motor output 0 |
+//! |---|---|---|
+//! | sensor sample missing once | the cycle it is missing | no stop: the last value is held once |
+//! | sensor sample missing again (`max_consecutive_misses` + 1 in a row, default 2) | that cycle | same cycle: 1 cycle after the first miss |
+//! | sensor fault flag in the TPDO status | the cycle of the sample | same cycle (0) |
+//! | EMCY from a node | the cycle that drains it (≤ 1 after it arrives) | same cycle |
+//! | position outside the run's window or `TMN?`/`TMX?` | the cycle of the sample | same cycle (0) |
+//! | heartbeat loss | the rx thread after 300 ms of silence (3 heartbeats) | the next cycle |
+//! | serial line closed / write failed / garbage | the cycle that drains the event (≤ 1) | same cycle (the write may be impossible: then `#24` cannot go either) |
+//! | box silent (`ERR?` poll unanswered) | poll interval (100 ms) + answer timeout (500 ms) | same cycle |
+//! | `ERR?` ≠ 0 | the poll's answer, ≤ 100 ms + a few ms | same cycle |
+//! | Ctrl-C | the next cycle (the flag is read every cycle) | same cycle (≤ 1 ms) |
+//! | CAN transport gone | the cycle that drains the rx thread's error, or the SYNC send fails | same cycle |
+
+use std::fmt;
+
+use pum_protocols::Snippet;
+use pum_protocols::can::Node;
+
+use crate::surgery::RuntimeAbort;
+use crate::surgery::Sensor;
+
+/// Why the run stopped. `Copy` and heap-free: the cycle records it without allocating.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum StopReason {
+    /// A node's sample was missing on more consecutive cycles than tolerated.
+    SampleLost {
+        /// Which node.
+        node: Node,
+        /// Consecutive cycles without it.
+        consecutive: u32,
+    },
+    /// A sample came with the sensor-fault status bit set.
+    SensorFaultFlag {
+        /// Which node.
+        node: Node,
+    },
+    /// A node sent an emergency message (a fault started).
+    Emcy {
+        /// Which node.
+        node: Node,
+        /// The EMCY error code.
+        code: u16,
+    },
+    /// A node's heartbeat stopped.
+    NodeLost {
+        /// Which node.
+        node: Node,
+        /// How long it had been silent (ms).
+        silent_ms: u64,
+    },
+    /// The force sensor reports overload.
+    ForceOverload,
+    /// The measured position left the run's window.
+    PositionOutsideLimits {
+        /// Measured (mm).
+        position_mm: f64,
+        /// Window, low (mm).
+        min_mm: f64,
+        /// Window, high (mm).
+        max_mm: f64,
+    },
+    /// The serial line to the box closed.
+    SerialClosed {
+        /// What the OS said.
+        detail: Snippet,
+    },
+    /// A write to the box failed (the line is stuck).
+    SerialWriteFailed {
+        /// Which command.
+        command: &'static str,
+    },
+    /// The box stopped answering the `ERR?` polls.
+    BoxSilent {
+        /// How long the poll waited (ms).
+        waited_ms: u64,
+    },
+    /// Bytes came from the box that are not an answer.
+    SerialGarbage {
+        /// What came.
+        got: Snippet,
+    },
+    /// `ERR?` answered a code other than 0.
+    BoxError {
+        /// The code.
+        code: i32,
+    },
+    /// The serial writer has ended (the line is gone).
+    WriterGone,
+    /// The CAN transport failed.
+    CanBusError,
+    /// A SYNC could not be sent.
+    SyncFailed,
+    /// Ctrl-C (or SIGTERM).
+    Interrupted,
+    /// The surgery sequencer aborted the procedure (the reason is in its report).
+    ProcedureAborted,
+}
+
+impl StopReason {
+    /// What the surgery sequencer is told when the runtime stops on its own; `None` for the
+    /// sequencer's own aborts.
+    pub fn runtime_abort(&self) -> Option<RuntimeAbort> {
+        let sensor = |node: &Node| match node {
+            Node::Encoder => Sensor::Encoder,
+            Node::ForceSensor => Sensor::Force,
+        };
+        Some(match self {
+            StopReason::SampleLost { node, .. }
+            | StopReason::SensorFaultFlag { node }
+            | StopReason::Emcy { node, .. }
+            | StopReason::NodeLost { node, .. } => RuntimeAbort::SensorFault {
+                sensor: sensor(node),
+            },
+            StopReason::ForceOverload => RuntimeAbort::SensorFault {
+                sensor: Sensor::Force,
+            },
+            StopReason::CanBusError | StopReason::SyncFailed => RuntimeAbort::SensorFault {
+                sensor: Sensor::Encoder,
+            },
+            StopReason::PositionOutsideLimits { .. } => RuntimeAbort::Overrun,
+            StopReason::SerialClosed { .. }
+            | StopReason::SerialWriteFailed { .. }
+            | StopReason::BoxSilent { .. }
+            | StopReason::SerialGarbage { .. }
+            | StopReason::WriterGone => RuntimeAbort::SerialError,
+            StopReason::BoxError { code } => RuntimeAbort::ControllerError { code: *code },
+            StopReason::Interrupted => RuntimeAbort::Interrupted,
+            StopReason::ProcedureAborted => return None,
+        })
+    }
+
+    /// True when the box can still be driven: the surgery's on_abort may retract. After a
+    /// serial fault the line (or the box) cannot be trusted with a motion.
+    pub fn allows_retract(&self) -> bool {
+        !matches!(
+            self,
+            StopReason::SerialClosed { .. }
+                | StopReason::SerialWriteFailed { .. }
+                | StopReason::BoxSilent { .. }
+                | StopReason::SerialGarbage { .. }
+                | StopReason::BoxError { .. }
+                | StopReason::WriterGone
+                | StopReason::PositionOutsideLimits { .. }
+                | StopReason::CanBusError
+                | StopReason::SyncFailed
+        )
+    }
+
+    /// A short machine name (`sample_lost`, `box_silent`, ...), for report.json.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            StopReason::SampleLost { .. } => "sample_lost",
+            StopReason::SensorFaultFlag { .. } => "sensor_fault_flag",
+            StopReason::Emcy { .. } => "emcy",
+            StopReason::NodeLost { .. } => "node_lost",
+            StopReason::ForceOverload => "force_overload",
+            StopReason::PositionOutsideLimits { .. } => "position_outside_limits",
+            StopReason::SerialClosed { .. } => "serial_closed",
+            StopReason::SerialWriteFailed { .. } => "serial_write_failed",
+            StopReason::BoxSilent { .. } => "box_silent",
+            StopReason::SerialGarbage { .. } => "serial_garbage",
+            StopReason::BoxError { .. } => "box_error",
+            StopReason::WriterGone => "writer_gone",
+            StopReason::CanBusError => "can_bus_error",
+            StopReason::SyncFailed => "sync_failed",
+            StopReason::Interrupted => "interrupted",
+            StopReason::ProcedureAborted => "procedure_aborted",
+        }
+    }
+}
+
+fn node_name(node: Node) -> &'static str {
+    match node {
+        Node::Encoder => "encoder node (id 1)",
+        Node::ForceSensor => "force node (id 2)",
+    }
+}
+
+impl fmt::Display for StopReason {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match *self {
+            StopReason::SampleLost { node, consecutive } => write!(
+                f,
+                "no sample from the {} on {consecutive} consecutive cycles",
+                node_name(node)
+            ),
+            StopReason::SensorFaultFlag { node } => {
+                write!(
+                    f,
+                    "the {} reports a sensor fault (status bit 0)",
+                    node_name(node)
+                )
+            }
+            StopReason::Emcy { node, code } => {
+                write!(f, "the {} sent EMCY 0x{code:04X}", node_name(node))
+            }
+            StopReason::NodeLost { node, silent_ms } => write!(
+                f,
+                "the {} sent no heartbeat for {silent_ms} ms",
+                node_name(node)
+            ),
+            StopReason::ForceOverload => f.write_str("the force sensor reports overload"),
+            StopReason::PositionOutsideLimits {
+                position_mm,
+                min_mm,
+                max_mm,
+            } => write!(
+                f,
+                "position {position_mm:.4} mm outside the run's window {min_mm:.4}…{max_mm:.4} mm"
+            ),
+            StopReason::SerialClosed { detail } => {
+                write!(f, "the serial line to the box closed ({detail:?})")
+            }
+            StopReason::SerialWriteFailed { command } => {
+                write!(f, "writing {command} to the box failed (the line is stuck)")
+            }
+            StopReason::BoxSilent { waited_ms } => write!(
+                f,
+                "the box stopped answering: an ERR? poll got no answer in {waited_ms} ms"
+            ),
+            StopReason::SerialGarbage { got } => {
+                write!(f, "the box sent bytes that are not an answer: {got:?}")
+            }
+            StopReason::BoxError { code } => {
+                let e = crate::gcs::ErrorState::from_code(code);
+                write!(f, "the box reports error {code} {}: {}", e.name, e.meaning)
+            }
+            StopReason::WriterGone => f.write_str("the serial writer has stopped"),
+            StopReason::CanBusError => f.write_str("the CAN transport failed"),
+            StopReason::SyncFailed => f.write_str("a SYNC could not be sent"),
+            StopReason::Interrupted => f.write_str("interrupted (Ctrl-C)"),
+            StopReason::ProcedureAborted => f.write_str("the procedure aborted"),
+        }
+    }
+}

@@ -1,0 +1,88 @@
+//! A short realtime run: `pum-mock --mode realtime` (the plant on the wall clock) and
+//! `pum-bridge track --pace realtime` at 1 kHz. Only the structure of the timing figures is
+//! checked (this machine is shared and noisy: figures are reported, never asserted); the 60 s
+//! run of the report is `scripts`-free: `pum-bridge track --pace realtime --duration 60 ...`.
+
+mod runtime_support;
+
+use runtime_support::{Folder, MockProcess, bridge, strings, texts};
+
+#[test]
+fn a_realtime_run_reports_jitter_latency_and_the_naive_baseline() {
+    let mock = MockProcess::start(&["--mode", "realtime"]);
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("run");
+    let output = bridge(&strings(&[
+        "track",
+        "--port",
+        &mock.serial.display().to_string(),
+        "--link",
+        "usb",
+        "--can",
+        &mock.can_spec(),
+        "--pace",
+        "realtime",
+        "--duration",
+        "3",
+        // A slow, small wave with PID + ESO: under a full parallel test run the wall-clock loop
+        // sees late samples and varying delay, which ITSMAIBC (very delay-sensitive) may not
+        // survive inside its 1 mm window; this test is about the figures.
+        "--controller",
+        "pid_eso",
+        "--wave",
+        "sine",
+        "--freq",
+        "1",
+        "--amp",
+        "0.5",
+        "--naive-baseline-s",
+        "0.5",
+        // A loaded test machine misses the 0.6 ms sample deadline now and then; this test is
+        // about the figures, not about that (runtime_safety.rs tests the hold-once rule).
+        "--max-consecutive-misses",
+        "1000",
+        "--out",
+        &out.display().to_string(),
+    ]));
+    assert_eq!(output.status.code(), Some(0), "{}", texts(&output));
+    let folder = Folder::read(&out, &["tracking", "error", "drive"]);
+    assert_eq!(folder.trace.len(), 3000);
+    let t = &folder.run()["timing"];
+    println!("{}", serde_json::to_string_pretty(t).unwrap());
+    assert_eq!(t["real_time"], true);
+    assert_eq!(t["pace"], "realtime");
+    for key in [
+        "period_jitter_us_p50",
+        "period_jitter_us_p99",
+        "period_jitter_us_max",
+        "latency_us_p50",
+        "latency_us_p99",
+        "samples_in_us_p50",
+        "naive_sleep_jitter_us_p99",
+        "jitter_ratio_vs_naive",
+        "effective_delay_samples",
+    ] {
+        assert!(t[key].is_number(), "timing.{key} = {}", t[key]);
+    }
+    assert_eq!(
+        t["period_error"]["count"], 2999,
+        "one period error per cycle after the first"
+    );
+    assert_eq!(t["recorder_dropped"], 0);
+    // Auto compensation in realtime pace is the link's expected delay (USB: half a frame).
+    let c = &folder.run()["compensation"];
+    assert!(
+        (c["applied_samples"].as_f64().unwrap() - 0.5087).abs() < 1e-3,
+        "{c}"
+    );
+    // The SYNC → written stamps are in the trace too.
+    assert!(
+        folder
+            .trace
+            .latency_us
+            .iter()
+            .filter(|l| l.is_some())
+            .count()
+            > 2900
+    );
+}

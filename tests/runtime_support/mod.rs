@@ -1,0 +1,228 @@
+//! Helpers for the end-to-end tests of the runtime: the real binaries as separate processes
+//! (`pum-mock` with symlinks in a temp dir, `pum-bridge track|surgery|demo`), and a reader that
+//! checks a run folder file by file.
+//!
+//! `pum-mock` is the mock crate's binary: `env!("CARGO_BIN_EXE_pum-mock")` exists only inside
+//! that crate, so it is looked up beside `pum-bridge` (`target/<profile>/`), where
+//! `cargo nextest run --workspace` and `cargo test --workspace` build every workspace binary.
+#![allow(dead_code)]
+
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+use pum_protocols::candump;
+
+/// A test that should take seconds must not hang CI: this bounds every child process.
+pub const CHILD_TIMEOUT: Duration = Duration::from_secs(240);
+
+/// The `pum-bridge` binary.
+pub fn bridge_exe() -> PathBuf {
+    PathBuf::from(env!("CARGO_BIN_EXE_pum-bridge"))
+}
+
+/// The `pum-mock` binary beside it, or a panic naming the path and the build command.
+pub fn mock_exe() -> PathBuf {
+    let path = bridge_exe()
+        .parent()
+        .expect("the binary has a folder")
+        .join("pum-mock");
+    assert!(
+        path.is_file(),
+        "{} is missing: build every workspace binary first \
+         (`cargo build --workspace --bins`, or run the tests with \
+         `cargo nextest run --workspace` / `cargo test --workspace`, which do)",
+        path.display()
+    );
+    path
+}
+
+/// A `pum-mock` process with its GCS and slcan symlinks in a temp dir.
+pub struct MockProcess {
+    pub child: Child,
+    pub dir: tempfile::TempDir,
+    pub serial: PathBuf,
+    pub can: PathBuf,
+    pub ready_line: String,
+}
+
+impl MockProcess {
+    /// Starts `pum-mock --serial-link DIR/gcs --can slcan:DIR/can ARGS` and waits for its ready
+    /// line.
+    pub fn start(args: &[&str]) -> MockProcess {
+        let dir = tempfile::tempdir().expect("temp dir");
+        let serial = dir.path().join("gcs");
+        let can = dir.path().join("can");
+        let mut child = Command::new(mock_exe())
+            .arg("--serial-link")
+            .arg(&serial)
+            .arg("--can")
+            .arg(format!("slcan:{}", can.display()))
+            .args(args)
+            .env("RUST_LOG", "warn")
+            .stdout(Stdio::piped())
+            .stderr(Stdio::inherit())
+            .spawn()
+            .expect("spawn pum-mock");
+        let stdout = child.stdout.take().expect("stdout");
+        let (tx, rx) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            let mut lines = BufReader::new(stdout).lines();
+            if let Some(Ok(line)) = lines.next() {
+                let _ = tx.send(line);
+            }
+            // Keep draining so the mock never blocks on a full pipe.
+            for _ in lines {}
+        });
+        let ready_line = rx
+            .recv_timeout(Duration::from_secs(30))
+            .expect("pum-mock printed no ready line in 30 s");
+        assert!(ready_line.starts_with("pum-mock: serial"), "{ready_line}");
+        MockProcess {
+            child,
+            dir,
+            serial,
+            can,
+            ready_line,
+        }
+    }
+
+    /// `--can` for the bridge.
+    pub fn can_spec(&self) -> String {
+        format!("slcan:{}", self.can.display())
+    }
+}
+
+impl Drop for MockProcess {
+    fn drop(&mut self) {
+        // SIGINT: the mock removes its symlinks and exits.
+        unsafe { libc::kill(self.child.id() as libc::pid_t, libc::SIGINT) };
+        let until = Instant::now() + Duration::from_secs(5);
+        while Instant::now() < until {
+            if let Ok(Some(_)) = self.child.try_wait() {
+                return;
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// Runs `pum-bridge ARGS` to its end (killed after [`CHILD_TIMEOUT`]).
+pub fn bridge(args: &[String]) -> Output {
+    let child = Command::new(bridge_exe())
+        .args(args)
+        .env("RUST_LOG", "warn")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn pum-bridge");
+    wait(child)
+}
+
+/// Waits for a child, killing it after [`CHILD_TIMEOUT`].
+pub fn wait(mut child: Child) -> Output {
+    let until = Instant::now() + CHILD_TIMEOUT;
+    while child.try_wait().expect("try_wait").is_none() {
+        if Instant::now() > until {
+            let _ = child.kill();
+            panic!("pum-bridge did not finish in {CHILD_TIMEOUT:?}");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    child.wait_with_output().expect("output")
+}
+
+/// stdout and stderr as text, for assertion messages.
+pub fn texts(out: &Output) -> String {
+    format!(
+        "status {:?}\nstdout:\n{}\nstderr:\n{}",
+        out.status.code(),
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    )
+}
+
+/// Strings for `Command::args`.
+pub fn strings(args: &[&str]) -> Vec<String> {
+    args.iter().map(|s| s.to_string()).collect()
+}
+
+/// A run folder, checked file by file.
+pub struct Folder {
+    pub dir: PathBuf,
+    pub report: serde_json::Value,
+    pub trace: pum_bridge::record::TraceColumns,
+    pub can_lines: usize,
+    pub serial_log: String,
+    pub report_md: String,
+}
+
+impl Folder {
+    /// Reads and checks every file: report.json parses, trace.csv parses (one row per cycle,
+    /// cycles consecutive from 0), every can.log line parses as candump, serial.log has the
+    /// setup commands, report.md exists, the plots exist as SVG and PNG.
+    pub fn read(dir: &Path, plots: &[&str]) -> Folder {
+        let json_text = std::fs::read_to_string(dir.join("report.json"))
+            .unwrap_or_else(|e| panic!("{}/report.json: {e}", dir.display()));
+        let report: serde_json::Value = serde_json::from_str(&json_text).expect("report.json");
+        let trace = pum_bridge::record::read_trace(&dir.join("trace.csv")).expect("trace.csv");
+        for (i, &c) in trace.cycle.iter().enumerate() {
+            assert_eq!(
+                c, i as u64,
+                "trace.csv: cycle column not consecutive at row {i}"
+            );
+        }
+        let can = std::fs::read_to_string(dir.join("can.log")).expect("can.log");
+        let mut can_lines = 0;
+        for (i, line) in can.lines().enumerate() {
+            candump::parse(line.as_bytes())
+                .unwrap_or_else(|e| panic!("can.log line {}: {line:?}: {e}", i + 1));
+            can_lines += 1;
+        }
+        let serial_log = std::fs::read_to_string(dir.join("serial.log")).expect("serial.log");
+        for setup in [
+            "*IDN?", "CSV?", "SAI?", "TMN? 1", "TMX? 1", "SVO 1 0", "SMO 1 0", "ERR?",
+        ] {
+            assert!(
+                serial_log.contains(&format!("-> {setup}<0x0A>")),
+                "serial.log lacks {setup}"
+            );
+        }
+        let report_md = std::fs::read_to_string(dir.join("report.md")).expect("report.md");
+        for p in plots {
+            let svg = std::fs::read_to_string(dir.join(format!("{p}.svg")))
+                .unwrap_or_else(|e| panic!("{p}.svg: {e}"));
+            assert!(svg.contains("<svg"), "{p}.svg is not an SVG");
+            let png = std::fs::read(dir.join(format!("{p}.png"))).expect("png");
+            assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n", "{p}.png is not a PNG");
+            assert!(
+                report_md.contains(&format!("{p}.svg")),
+                "report.md does not show {p}"
+            );
+        }
+        Folder {
+            dir: dir.to_owned(),
+            report,
+            trace,
+            can_lines,
+            serial_log,
+            report_md,
+        }
+    }
+
+    /// The first (only) run of report.json.
+    pub fn run(&self) -> &serde_json::Value {
+        &self.report["runs"][0]
+    }
+
+    /// Drive lines (`SMO 1 n`) in serial.log.
+    pub fn smo_lines(&self) -> usize {
+        self.serial_log
+            .lines()
+            .filter(|l| l.contains("-> SMO 1 "))
+            .count()
+    }
+}

@@ -1,0 +1,94 @@
+//! A lockstep `track` run of 2500 cycles with the sensor nodes on a kernel CAN interface
+//! (`vcan0`, SocketCAN) and the box on a pty, through the same code as `pum-bridge track`
+//! (`runtime::job::run_to_folder`), against the mock in this process: the tracking errors equal
+//! those of the same run with the nodes behind the slcan adapter on a pty — the transport adds
+//! nothing — and the run folder's candump log names `vcan0`.
+//!
+//! Needs `vcan0` up: `scripts/vcan-tests.sh` (here if the kernel has vcan, else in the qemu VM).
+//! Skips with a message where `vcan0` is absent.
+#![cfg(feature = "vcan_tests")]
+
+use std::time::Duration;
+
+use pum_bridge::can::CanSpec;
+use pum_bridge::control::{GainSet, LawKind};
+use pum_bridge::gcs::SerialLink;
+use pum_bridge::runtime::realtime::RealtimeRequest;
+use pum_bridge::runtime::{MotionSpec, Pace, RunSpec, SafetyConfig, TrackSpec, Wave, job};
+use pum_bridge::sim::Compensation;
+use pum_device_mock::{CanTransport, MockConfig};
+use socketcan::Socket as _;
+
+fn vcan0_or_skip() -> bool {
+    match socketcan::CanSocket::open("vcan0") {
+        Ok(_) => true,
+        Err(e) => {
+            println!(
+                "skipped: vcan0 is not available here ({e}); run scripts/vcan-tests.sh (it uses the qemu VM where the kernel has no vcan)"
+            );
+            false
+        }
+    }
+}
+
+/// One 2.5 s run on the given transport: (e_rms, e_max, cycles, candump text).
+fn track_on(can: CanTransport) -> (f64, f64, u64, String) {
+    let mock = pum_device_mock::start(MockConfig {
+        can,
+        ..MockConfig::default()
+    })
+    .expect("mock");
+    let spec = RunSpec {
+        port: mock.serial_path().to_owned(),
+        link: SerialLink::Usb,
+        can: mock.can_spec().parse::<CanSpec>().unwrap(),
+        rate_hz: 1000.0,
+        pace: Pace::Free,
+        compensate: Compensation::Auto,
+        force_rate: false,
+        realtime: RealtimeRequest::NONE,
+        law: LawKind::Itsmaibc,
+        gains: GainSet::Stable,
+        motion: MotionSpec::Track(TrackSpec {
+            wave: Wave::Sine,
+            amplitude_mm: 2.0,
+            frequency_hz: 5.0,
+            duration_s: 2.5,
+        }),
+        safety: SafetyConfig::default(),
+        naive_baseline: Duration::ZERO,
+        heartbeat_wait: Duration::from_secs(1),
+    };
+    let tmp = tempfile::tempdir().unwrap();
+    let outcome =
+        job::run_to_folder(&spec, &tmp.path().join("run"), "vcan track", None, None).unwrap();
+    let result = outcome.result.expect("the run starts");
+    assert!(result.completed(), "{:?}", result.abort_line());
+    assert_eq!(result.timing.recorder_dropped, 0);
+    assert_eq!(result.timing.missing_samples, 0);
+    let m = result.metrics.expect("metrics");
+    let candump = std::fs::read_to_string(outcome.folder.can_log()).unwrap();
+    (m.e_rms_mm, m.e_max_mm, result.cycles, candump)
+}
+
+#[test]
+fn track_over_vcan_equals_track_over_slcan() {
+    if !vcan0_or_skip() {
+        return;
+    }
+    let (rms_v, max_v, cycles, candump) = track_on(CanTransport::SocketCan {
+        iface: "vcan0".into(),
+    });
+    let (rms_s, max_s, _, _) = track_on(CanTransport::Slcan { link: None });
+    println!("vcan0: e_rms {rms_v:.6} e_max {max_v:.6}; slcan: e_rms {rms_s:.6} e_max {max_s:.6}");
+    assert_eq!(cycles, 2500);
+    assert!(
+        candump.lines().any(|l| l.contains(" vcan0 080#")),
+        "SYNCs on vcan0"
+    );
+    assert_eq!(
+        (rms_v, max_v),
+        (rms_s, max_s),
+        "lockstep: the transport adds nothing"
+    );
+}
