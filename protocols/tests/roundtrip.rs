@@ -264,7 +264,10 @@ proptest! {
         let fixed = answer::axis_values::<f64>(&answers[1], &[]).unwrap();
         for ((a, got), (b, want)) in fixed.iter().zip(&reals) {
             prop_assert_eq!(a, b);
-            let tolerance = if want.abs() < 1e9 { 5.1e-8 } else { 0.0 };
+            // Seven decimals are exact to half a unit of the 7th decimal, and the parse of
+            // that text to the nearest f64 adds up to one ulp (6e-8 near 3e8: proptest found
+            // 292790658.3538514 read back 1 ulp off).
+            let tolerance = if want.abs() < 1e9 { 5e-8 + 2.0 * want.abs() * f64::EPSILON } else { 0.0 };
             prop_assert!((got - want).abs() <= tolerance, "{} vs {}", got, want);
         }
         let got_ints = answer::axis_values::<i32>(&answers[2], &names(&ints)).unwrap();
