@@ -241,8 +241,7 @@ pub fn run(args: DemoArgs) -> CliResult {
          exactly as to a box: a C-867 emulation on a pty (GCS 2.0) and both sensor nodes behind \
          an emulated slcan adapter on a second pty. Each experiment ran on a fresh mock: a cold \
          stage at rest at 9.0 mm, as the in-process simulation starts. {} experiments of {} s, \
-         `stable` gains; the mock applies each drive value {} samples after its sample, the \
-         bridge and the simulation compensate that; wall time {wall_s:.1} s.{}\n\n",
+         `stable` gains; {}; wall time {wall_s:.1} s.{}\n\n",
         if args.realtime {
             "realtime"
         } else {
@@ -251,7 +250,15 @@ pub fn run(args: DemoArgs) -> CliResult {
         pace,
         done.len(),
         duration_s,
-        delay.samples(),
+        if delay.samples() == 0.0 {
+            "the mock applies each drive value at its sample instant (no delay)".to_owned()
+        } else {
+            format!(
+                "the mock applies each drive value {} samples after its sample, and the bridge \
+                 and the simulation compensate exactly that",
+                delay.samples()
+            )
+        },
         if args.realtime {
             format!(
                 " Realtime: the mock's plant on the wall clock, the bridge on real deadlines; \
@@ -473,7 +480,7 @@ fn comparison_table(done: &[Done]) -> String {
 /// The same table in markdown.
 fn markdown_table(done: &[Done]) -> String {
     let mut s = String::from(
-        "| experiment | stack e_rms mm | stack e_max mm | sim e_rms mm | sim e_max mm | paper e_rms | paper e_max | stack vs sim | jitter p99 µs | latency p50 µs |\n|---|---|---|---|---|---|---|---|---|---|\n",
+        "| experiment | stack e_rms mm | stack e_max mm | sim e_rms mm | sim e_max mm | paper e_rms | paper e_max | stack vs sim | saturated | mean \\|Δu\\| V | jitter p99 µs | latency p50 µs |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for d in done {
         let (stack, sim, paper, note) = cell_figures(d);
@@ -482,23 +489,36 @@ fn markdown_table(done: &[Done]) -> String {
         let (p, q) = paper.map_or(("-".into(), "-".into()), |(x, y)| {
             (format!("{x:.4}"), format!("{y:.4}"))
         });
-        let (j, l) = d
-            .outcome
-            .result
-            .as_ref()
-            .map_or(("-".into(), "-".into()), |r| {
-                (
+        let result = d.outcome.result.as_ref().ok();
+        // Saturation and chatter beside the errors: a law chattering at ±10 V can show small
+        // errors (control.md on AIBC+ESO), so the table must not show the errors alone.
+        let (sat, chatter) =
+            result
+                .and_then(|r| r.metrics)
+                .map_or(("-".to_owned(), "-".to_owned()), |m| {
+                    (
+                        format!("{:.1} %", m.saturated_fraction * 100.0),
+                        format!("{:.3}", m.chatter_v_per_sample),
+                    )
+                });
+        // In free pace the period is not a real-time figure: no jitter to show.
+        let (j, l) = result.map_or(("-".into(), "-".into()), |r| {
+            (
+                if r.timing.real_time {
                     r.timing
                         .period_jitter_us_p99
-                        .map_or("-".into(), |v| v.to_string()),
-                    r.timing
-                        .latency_us_p50
-                        .map_or("-".into(), |v| v.to_string()),
-                )
-            });
+                        .map_or("-".into(), |v| v.to_string())
+                } else {
+                    "free pace".into()
+                },
+                r.timing
+                    .latency_us_p50
+                    .map_or("-".into(), |v| v.to_string()),
+            )
+        });
         let _ = writeln!(
             s,
-            "| [{n}]({n}/report.md) | {a} | {b} | {c} | {e} | {p} | {q} | {note} | {j} | {l} |",
+            "| [{n}]({n}/report.md) | {a} | {b} | {c} | {e} | {p} | {q} | {note} | {sat} | {chatter} | {j} | {l} |",
             n = d.cell.stem()
         );
     }

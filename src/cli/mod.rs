@@ -56,10 +56,16 @@ fn run(command: Command) -> CliResult {
 
 /// Parses the arguments, runs the subcommand, and turns an error into a message and status 2.
 pub fn main() -> ExitCode {
-    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("info"))
+    let cli = Cli::parse();
+    // The demo runs 25 setups in a row: their info lines would bury the progress bar and the
+    // tables (RUST_LOG=info brings them back).
+    let default_level = match cli.command {
+        Command::Demo(_) => "warn",
+        _ => "info",
+    };
+    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or(default_level))
         .format_timestamp_millis()
         .init();
-    let cli = Cli::parse();
     match run(cli.command) {
         Ok(code) => code,
         Err(e) => {

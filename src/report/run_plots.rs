@@ -42,21 +42,31 @@ pub fn reduce(t: &[f64], y: &[f64]) -> Vec<(f64, f64)> {
 }
 
 /// Draws the plots of `trace` into `folder` under `title`; returns the file stems written
-/// (`tracking`, `error`, `drive`, and `force`, `phases` when `surgery`).
+/// (`tracking`, `error`, `drive`, and `force`, `phases` when `surgery`). With
+/// `tracking_window_s` (two periods of a periodic reference) the tracking plot shows the last
+/// stretch of that length, where position and reference can be told apart (5 s of a 10 Hz
+/// triangle is a solid band); the error and drive plots always show the whole run.
 pub fn write_run_plots(
     folder: &RunFolder,
     title: &str,
     trace: &TraceColumns,
     surgery: bool,
+    tracking_window_s: Option<f64>,
 ) -> Result<Vec<PathBuf>, PlotError> {
     let t = &trace.t_s;
     let mut stems = Vec::new();
-    let reference = reduce(t, &trace.reference_mm);
-    let position = reduce(t, &trace.position_mm);
+    let end_s = t.last().copied().unwrap_or(0.0);
+    let from = match tracking_window_s {
+        Some(w) if w > 0.0 && end_s > w => t.partition_point(|&ti| ti < end_s - w),
+        _ => 0,
+    };
+    let reference = reduce(&t[from..], &trace.reference_mm[from..]);
+    let position = reduce(&t[from..], &trace.position_mm[from..]);
     let stem = folder.plot_stem("tracking");
+    let what = if from > 0 { " (last two periods)" } else { "" };
     plot_series(
         &stem,
-        &format!("{title}: position and reference"),
+        &format!("{title}: position and reference{what}"),
         "t (s)",
         "position (mm)",
         &[

@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 
 use serde_json::Value;
 
-use super::{MotionSpec, RunResult, RunSpec, RuntimeError};
+use super::{MotionSpec, RunResult, RunSpec, RuntimeError, Wave};
 use crate::record::{
     RecordError, Recorder, RecorderConfig, RecorderStats, RunFolder, TraceColumns, read_trace,
 };
@@ -157,7 +157,11 @@ pub fn run_to_folder(
                 simulated = Some(compare_with_simulation(t, shift_mm, sim));
             }
             if let Some(t) = trace.as_ref().filter(|t| !t.is_empty()) {
-                match write_run_plots(&folder, title, t, r.surgery.is_some()) {
+                let two_periods_s = match (r.wave, r.frequency_hz) {
+                    (Some(Wave::Sine | Wave::Triangle), Some(f)) if f > 0.0 => Some(2.0 / f),
+                    _ => None,
+                };
+                match write_run_plots(&folder, title, t, r.surgery.is_some(), two_periods_s) {
                     Ok(p) => plots = p,
                     Err(e) => problems.push(format!("plots: {e}")),
                 }

@@ -108,7 +108,12 @@ pub fn finish(mut run: MotionRun, ctx: RunContext, spec: &RunSpec) -> RunResult 
             .into(),
     );
     let rx_now = input.rx.stats();
-    let window_s = ended.saturating_duration_since(started).as_secs_f64();
+    // In free pace the cycles run faster than the rate against a lockstep mock: the bus load
+    // at the rate is what a real bus would carry, so the window is the cycles' nominal time.
+    let window_s = match spec.pace {
+        Pace::Realtime => ended.saturating_duration_since(started).as_secs_f64(),
+        Pace::Free => next_k as f64 / spec.rate_hz,
+    };
     let load = {
         let d = |a: u64, b: u64| a.saturating_sub(b);
         let samples = d(rx_now.encoder_samples, ctx.rx_at_start.encoder_samples)
