@@ -23,7 +23,7 @@
 //!   scheduled at t_n + apply_delay·period (0: the sample instant, so the plant over
 //!   [t_n, t_n+1] is driven by u_n — what the offline simulation does by default).
 //! - **Wall following**: while no stream runs — before the first SYNC, after a pause (no SYNC
-//!   for 50 ms once the last SYNC was answered by a drive value, or for 250 ms while it was
+//!   for 200 ms once the last SYNC was answered by a drive value, or for 250 ms while it was
 //!   not), or while the box's own servo is on (`SVO 1 1`, reference moves) — stage time
 //!   follows the wall clock from where it stood, so setup motions (`FRF`, `MOV`, `SMO` without
 //!   SYNCs) take their real time. SYNCs in that state just sample the present.
@@ -39,7 +39,12 @@ use std::time::{Duration, Instant};
 use crate::config::Mode;
 
 /// No SYNC for this long after the last one was answered by a drive value ends a stream.
-pub const LOCKSTEP_PAUSE: Duration = Duration::from_millis(50);
+/// 200 ms, not less: with 50 ms a host on a loaded 2-core machine (the whole test suite in
+/// parallel) was descheduled that long between two SYNCs of one run, the stream broke in two
+/// and the run was no longer deterministic (tests/lockstep_determinism.rs failed with 3
+/// streams). A host that really stops (a run's end) only sees its stage stand still that much
+/// longer before wall following resumes.
+pub const LOCKSTEP_PAUSE: Duration = Duration::from_millis(200);
 /// The longest a SYNC waits for the drive value of the cycle before; also the pause after a
 /// SYNC that was never answered.
 pub const LOCKSTEP_WAIT_TIMEOUT: Duration = Duration::from_millis(250);

@@ -56,7 +56,7 @@ fn help_documents_every_fault_kind_and_key() {
     ] {
         assert!(help.contains(flag), "--help lacks {flag}");
     }
-    assert!(help.contains("lockstep") && help.contains("250 ms") && help.contains("50 ms"));
+    assert!(help.contains("lockstep") && help.contains("250 ms") && help.contains("200 ms"));
 }
 
 #[test]

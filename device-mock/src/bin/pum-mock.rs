@@ -22,7 +22,7 @@ CLOCK (--mode)
     counts lockstep_wait_timeouts). A drive value of cycle n takes effect at
     t_n + apply_delay * period. Two runs give identical traces.
     Stage time follows the wall clock instead before the first SYNC, after a pause (no SYNC for
-    50 ms after the last one was answered, 250 ms if it was not), after NMT start until the next
+    200 ms after the last one was answered, 250 ms if it was not), after NMT start until the next
     SYNC, and whenever the box's own servo is on (SVO 1 1, MOV, FRF/FNL/FPL): setup motions
     take their real time.
   realtime: stage time is the wall clock; a drive value takes effect when the last byte of its
