@@ -18,6 +18,7 @@ use pum_protocols::can::SyncCounter;
 use super::deadline::DeadlineClock;
 use super::interrupt;
 use super::sample_guard::{SampleGuard, SampleView};
+use super::stuck_encoder::StuckEncoderWatch;
 use super::timing_figures::CycleTiming;
 use super::{Pace, StopReason, run_result::StopRecord};
 use crate::can::{CycleSamples, SamplePairing, SensorEvent, SensorInput};
@@ -98,6 +99,7 @@ pub struct MotionRun {
     pub(crate) motion: CycleMotion,
     pub(crate) pairing: SamplePairing,
     pub(crate) guard: SampleGuard,
+    stuck_encoder: StuckEncoderWatch,
     pub(crate) metrics: MetricsAccumulator,
     pub(crate) timing: CycleTiming,
     pub(crate) max_cycles: u64,
@@ -155,6 +157,7 @@ impl MotionRun {
             motion,
             pairing: SamplePairing::new(),
             guard,
+            stuck_encoder: StuckEncoderWatch::new(),
             metrics,
             timing: CycleTiming::new(period),
             max_cycles,
@@ -273,9 +276,24 @@ impl MotionRun {
         if let Some(reason) = rule {
             self.fault(k, reason);
         }
+        // A stuck encoder passes every rule above: only its counts standing still under a
+        // hard drive show it (stuck_encoder.rs).
+        let counts = samples
+            .encoder
+            .filter(|_| view.encoder_valid)
+            .map(|r| r.counts);
+        if let Some(reason) = self.stuck_encoder.observe(counts) {
+            self.fault(k, reason);
+        }
+        // Link events in since the last cycle (an `ERR?` code, garbage, a closed line): a
+        // serial fault must zero this cycle's drive, not the next one's (stop_reason.rs).
+        while let Ok(event) = self.link.events().try_recv() {
+            self.link_event(k, event);
+        }
 
         // 5. Reference and law (or 0 V when stopping).
         let out = self.reference_and_law(k, &view);
+        self.stuck_encoder.drove(out.u_volts);
 
         // 6. The output, at once: `SMO 1 v` is written by the writer thread; no answer awaited.
         let mut writer_gone = false;

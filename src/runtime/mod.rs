@@ -8,7 +8,8 @@
 //! - [`Pace`]: `realtime` (absolute deadlines, [`deadline::DeadlineClock`]) or `free` (a
 //!   lockstep mock: the next SYNC as soon as the drive is handed over).
 //! - [`StopReason`] ([`stop_reason`]): why a run stopped, and how many cycles each fault takes to
-//!   stop the motor; [`sample_guard`]: the hold-once rule, fault flags, the position window.
+//!   stop the motor; [`sample_guard`]: the hold-once rule, fault flags, the position window;
+//!   [`stuck_encoder`]: an encoder whose counts stand still under a drive that moves the slider.
 //! - [`timing_figures`]: jitter, latency, samples, queue depth, bus load, the naive-sleep
 //!   baseline; [`timing`]: the fixed-memory histograms; [`realtime`]: SCHED_FIFO / mlockall.
 //! - [`interrupt`]: Ctrl-C as a counter the cycle reads.
@@ -27,6 +28,7 @@ pub mod session;
 pub mod setup;
 pub mod shutdown;
 pub mod stop_reason;
+pub mod stuck_encoder;
 pub mod timing;
 pub mod timing_figures;
 

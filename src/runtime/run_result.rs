@@ -128,6 +128,12 @@ impl RunResult {
         self.stop.is_none()
     }
 
+    /// True when the box answered `ERR?` after the shutdown's `SMO 1 0`: it executes commands,
+    /// so the zero output (and `#24`) before it took effect.
+    pub fn stop_confirmed(&self) -> bool {
+        self.shutdown.final_error_code.is_some()
+    }
+
     /// The one line for stderr and the reports: why the run stopped (None: completed).
     pub fn abort_line(&self) -> Option<String> {
         let stop = self.stop?;
@@ -145,10 +151,15 @@ impl RunResult {
             .as_deref()
             .map(|d| format!(" ({d})"))
             .unwrap_or_default();
-        let zero = stop
-            .zero_cycle
-            .map(|z| format!("; output 0 at cycle {z}"))
-            .unwrap_or_default();
+        let zero = match (stop.zero_cycle, self.stop_confirmed()) {
+            (Some(z), true) => format!("; output 0 at cycle {z}"),
+            (None, true) => String::new(),
+            // A silent box or a dead line: the zero and `#24` may never have reached the motor
+            // (the C-867 holds its last open-loop output), and the operator must know.
+            (_, false) => "; the box did not answer after the output reset (SMO 1 0, #24): the \
+                           motor may still be driven — switch the C-867 off"
+                .to_owned(),
+        };
         Some(format!(
             "aborted at cycle {} (t = {:.3} s): {what}{detail}{zero}",
             stop.cycle, stop.t_s

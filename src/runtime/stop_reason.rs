@@ -13,12 +13,19 @@
 //! | sensor fault flag in the TPDO status | the cycle of the sample | same cycle (0) |
 //! | EMCY from a node | the cycle that drains it (≤ 1 after it arrives) | same cycle |
 //! | position outside the run's window or `TMN?`/`TMX?` | the cycle of the sample | same cycle (0) |
+//! | encoder stuck: the counts stand still under a drive that moves the slider (`stuck_encoder`) | the 3rd cycle in a row whose counts equal the previous ones after a ≥ 3.5 V same-sign drive | same cycle (0) |
 //! | heartbeat loss | the rx thread after 300 ms of silence (3 heartbeats) | the next cycle |
-//! | serial line closed / write failed / garbage | the cycle that drains the event (≤ 1) | same cycle (the write may be impossible: then `#24` cannot go either) |
-//! | box silent (`ERR?` poll unanswered) | poll interval (100 ms) + answer timeout (500 ms) | same cycle |
-//! | `ERR?` ≠ 0 | the poll's answer, ≤ 100 ms + a few ms | same cycle |
+//! | serial line closed / write failed / garbage | the cycle the event arrives in (link events are drained before the law and again after the drive) | the first cycle whose law runs after the event arrived: `cycles_to_zero_drive` ≤ 1, at most one law value leaves after it (the write may be impossible: then `#24` cannot go either) |
+//! | box silent (`ERR?` poll unanswered) | poll interval (100 ms) + answer timeout (500 ms) | as for the serial events (≤ 1) |
+//! | `ERR?` ≠ 0 | the poll's answer, ≤ 100 ms + a few ms | as for the serial events (≤ 1) |
 //! | Ctrl-C | the next cycle (the flag is read every cycle) | same cycle (≤ 1 ms) |
 //! | CAN transport gone | the cycle that drains the rx thread's error, or the SYNC send fails | same cycle |
+//!
+//! What no host can do: a box that has stopped executing commands (`box silent`) or a line
+//! that is gone (`serial line closed`) keeps the C-867's last open-loop output on the motor —
+//! the zero drive and `#24` cannot reach it. The shutdown then gets no answer to its `ERR?`
+//! after `SMO 1 0`, and the abort line says the stop is unconfirmed
+//! ([`RunResult::stop_confirmed`](super::RunResult::stop_confirmed)).
 
 use std::fmt;
 
@@ -56,6 +63,14 @@ pub enum StopReason {
         node: Node,
         /// How long it had been silent (ms).
         silent_ms: u64,
+    },
+    /// The encoder's counts stood still under a drive that must move the slider
+    /// ([`super::stuck_encoder`]): the encoder is stuck (or the slider is blocked).
+    EncoderStuck {
+        /// Consecutive cycles the counts did not change.
+        cycles: u32,
+        /// The drive applied over the last of them (V).
+        drive_volts: f64,
     },
     /// The force sensor reports overload.
     ForceOverload,
@@ -120,6 +135,9 @@ impl StopReason {
             | StopReason::NodeLost { node, .. } => RuntimeAbort::SensorFault {
                 sensor: sensor(node),
             },
+            StopReason::EncoderStuck { .. } => RuntimeAbort::SensorFault {
+                sensor: Sensor::Encoder,
+            },
             StopReason::ForceOverload => RuntimeAbort::SensorFault {
                 sensor: Sensor::Force,
             },
@@ -150,6 +168,8 @@ impl StopReason {
                 | StopReason::BoxError { .. }
                 | StopReason::WriterGone
                 | StopReason::PositionOutsideLimits { .. }
+                // A retract steered by a stuck encoder runs away the other way.
+                | StopReason::EncoderStuck { .. }
                 | StopReason::CanBusError
                 | StopReason::SyncFailed
         )
@@ -162,6 +182,7 @@ impl StopReason {
             StopReason::SensorFaultFlag { .. } => "sensor_fault_flag",
             StopReason::Emcy { .. } => "emcy",
             StopReason::NodeLost { .. } => "node_lost",
+            StopReason::EncoderStuck { .. } => "encoder_stuck",
             StopReason::ForceOverload => "force_overload",
             StopReason::PositionOutsideLimits { .. } => "position_outside_limits",
             StopReason::SerialClosed { .. } => "serial_closed",
@@ -175,6 +196,29 @@ impl StopReason {
             StopReason::Interrupted => "interrupted",
             StopReason::ProcedureAborted => "procedure_aborted",
         }
+    }
+}
+
+/// The class of an EMCY error code, in the operator's words: CiA 301's classes by the high
+/// nibble, and 0x73xx "sensor" (CiA 402/404), which the sensor nodes send on a sensor fault.
+fn emcy_class(code: u16) -> &'static str {
+    match code >> 8 {
+        0x73 => "sensor error",
+        _ => match code >> 12 {
+            0x0 => "error reset",
+            0x1 => "generic error",
+            0x2 => "current error",
+            0x3 => "voltage error",
+            0x4 => "temperature error",
+            0x5 => "device hardware error",
+            0x6 => "device software error",
+            0x7 => "additional module error",
+            0x8 => "monitoring/communication error",
+            0x9 => "external error",
+            0xF if code >> 8 == 0xF0 => "additional functions error",
+            0xF if code >> 8 == 0xFF => "device-specific error",
+            _ => "error class not defined by CiA 301",
+        },
     }
 }
 
@@ -200,13 +244,25 @@ impl fmt::Display for StopReason {
                     node_name(node)
                 )
             }
-            StopReason::Emcy { node, code } => {
-                write!(f, "the {} sent EMCY 0x{code:04X}", node_name(node))
-            }
+            StopReason::Emcy { node, code } => write!(
+                f,
+                "the {} sent EMCY 0x{code:04X} ({})",
+                node_name(node),
+                emcy_class(code)
+            ),
             StopReason::NodeLost { node, silent_ms } => write!(
                 f,
                 "the {} sent no heartbeat for {silent_ms} ms",
                 node_name(node)
+            ),
+            StopReason::EncoderStuck {
+                cycles,
+                drive_volts,
+            } => write!(
+                f,
+                "the {} is stuck: its position did not change by one count on {cycles} \
+                 consecutive cycles under a drive of {drive_volts:.2} V, which moves the slider",
+                node_name(Node::Encoder)
             ),
             StopReason::ForceOverload => f.write_str("the force sensor reports overload"),
             StopReason::PositionOutsideLimits {
