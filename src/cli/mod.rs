@@ -10,6 +10,7 @@ use clap::{Parser, Subcommand};
 pub mod demo;
 pub mod paper;
 pub mod probe;
+pub mod soak;
 pub mod surgery;
 pub mod track;
 
@@ -35,6 +36,10 @@ enum Command {
     /// Is everything there? Reports the box, the sensors (one second at 1 kHz SYNC) and the
     /// link budget; exit 0 only when the box and both sensors answer.
     Probe(probe::ProbeArgs),
+    /// The long-run benchmark (not in CI): 10 minutes at 1 kHz realtime against the mock, with
+    /// missed cycles, latency percentiles, late samples, recorder drops and memory growth
+    /// (soak.json in the run folder).
+    Soak(soak::SoakArgs),
     /// A surgical procedure: `--check` validates the file and prints its plan (no hardware);
     /// with `--port` and `--can` it runs live and writes the run folder.
     Surgery(surgery::SurgeryArgs),
@@ -49,6 +54,7 @@ fn run(command: Command) -> CliResult {
         Command::Demo(args) => demo::run(args),
         Command::Paper(args) => paper::run(args),
         Command::Probe(args) => probe::run(args),
+        Command::Soak(args) => soak::run(args),
         Command::Surgery(args) => surgery::run(args),
         Command::Track(args) => track::run(args),
     }
