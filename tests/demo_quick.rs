@@ -34,7 +34,9 @@ fn the_quick_demo_writes_the_run_folder_with_the_tables() {
     );
     for name in ["sine_5hz_itsmaibc", "triangle_5hz_pid_eso"] {
         let f = Folder::read(&out.join(name), &["tracking", "error", "drive"]);
-        assert_eq!(f.trace.len(), 1000, "{name}: 1 s at 1 kHz");
+        // 1 s at 1 kHz, then the end: to the peak (50 ms), back (100 ms), a hold (200 ms).
+        assert_eq!(f.run()["experiment_cycles"], 1000, "{name}: 1 s at 1 kHz");
+        assert_eq!(f.trace.len(), 1000 + 350, "{name}: and the end");
         assert_eq!(f.run()["completed"], true);
     }
     let surgery = Folder::read(

@@ -133,7 +133,9 @@ fn a_tracking_run_allocates_nothing_in_the_cycle() {
             duration_s: 1.5,
         }),
     );
-    assert_eq!(cycles, 1500);
+    // 1.5 s, then the end (to the peak at 1.55 s, 100 ms back, 200 ms of hold): its cycles
+    // allocate nothing either.
+    assert_eq!(cycles, 1500 + 350);
     assert_eq!(allocations, 0, "allocations in {cycles} cycles");
 }
 

@@ -46,7 +46,10 @@ fn a_realtime_run_reports_jitter_latency_and_the_naive_baseline() {
     ]));
     assert_eq!(output.status.code(), Some(0), "{}", texts(&output));
     let folder = Folder::read(&out, &["tracking", "error", "drive"]);
-    assert_eq!(folder.trace.len(), 3000);
+    // 3 s of experiment at 1 kHz, then the end: 250 ms to the peak of the 1 Hz sine, 500 ms
+    // back to the start, 200 ms of hold.
+    assert_eq!(folder.run()["experiment_cycles"], 3000);
+    assert_eq!(folder.trace.len(), 3000 + 950);
     let t = &folder.run()["timing"];
     println!("{}", serde_json::to_string_pretty(t).unwrap());
     assert_eq!(t["real_time"], true);
@@ -65,8 +68,8 @@ fn a_realtime_run_reports_jitter_latency_and_the_naive_baseline() {
         assert!(t[key].is_number(), "timing.{key} = {}", t[key]);
     }
     assert_eq!(
-        t["period_error"]["count"], 2999,
-        "one period error per cycle after the first"
+        t["period_error"]["count"], 3949,
+        "one period error per cycle after the first (3000 + 950 of the end)"
     );
     assert_eq!(t["recorder_dropped"], 0);
     // Auto compensation in realtime pace is the link's expected delay (USB: half a frame).

@@ -50,7 +50,15 @@ fn compare(folder: &Folder, sim: &pum_bridge::sim::SimResult) -> (f64, f64, bool
     let e_max = run["e_max_mm"].as_f64().expect("e_max_mm");
     let m = sim.metrics.expect("simulation metrics");
     assert_eq!(run["start_position_mm"], START_MM);
-    let identical = folder.trace.len() == sim.trace.len()
+    // The experiment's rows; the run's end (the phase `end`) follows them.
+    let experiment = folder
+        .trace
+        .phase
+        .iter()
+        .take_while(|p| *p == "track")
+        .count();
+    assert_eq!(run["experiment_cycles"].as_u64(), Some(experiment as u64));
+    let identical = experiment == sim.trace.len()
         && folder
             .trace
             .position_mm
@@ -124,9 +132,35 @@ fn track_writes_a_complete_run_folder_and_equals_the_simulation() {
         "{stdout}"
     );
     let folder = Folder::read(&out, &["tracking", "error", "drive"]);
-    // One row per cycle: 2 s at 1 kHz.
-    assert_eq!(folder.trace.len(), 2000);
-    assert!(folder.trace.phase.iter().all(|p| p == "track"));
+    // One row per cycle: 2 s at 1 kHz, then the end (src/runtime/track_end.rs): 50 ms to the
+    // peak at 2.05 s, 100 ms back to the start, 200 ms of hold.
+    assert_eq!(folder.trace.len(), 2000 + 350);
+    assert!(folder.trace.phase[..2000].iter().all(|p| p == "track"));
+    assert!(folder.trace.phase[2000..].iter().all(|p| p == "end"));
+    assert_eq!(folder.run()["experiment_cycles"], 2000);
+    assert_eq!(folder.run()["planned_cycles"], 2350);
+    // The end: the reference reaches the peak, then the start; the slider follows it back and
+    // rests there under a drive friction holds.
+    let last = folder.trace.len() - 1;
+    assert!((folder.trace.reference_mm[2050] - (START_MM + 2.0)).abs() < 1e-9);
+    assert_eq!(folder.trace.reference_mm[last], START_MM);
+    // Over the hold the law hunts against stick-slip friction: ±2.5 µm around the start under
+    // less than 1 V (measured 8.9982…9.0025 mm); the zero drive leaves the slider there.
+    let hold = last - 100..=last;
+    assert!(
+        folder.trace.position_mm[hold.clone()]
+            .iter()
+            .all(|y| (y - START_MM).abs() < 0.005),
+        "back at the start: {:?} mm",
+        &folder.trace.position_mm[hold.clone()]
+    );
+    assert!(
+        folder.trace.u_volts[hold.clone()]
+            .iter()
+            .all(|u| u.abs() < 1.5),
+        "no more than friction's worth of drive in the hold: {:?} V",
+        &folder.trace.u_volts[hold]
+    );
     assert!(
         folder
             .trace
@@ -137,7 +171,7 @@ fn track_writes_a_complete_run_folder_and_equals_the_simulation() {
             > 1990
     );
     // Every cycle's drive went over the line, plus the setup's and the shutdown's SMO 1 0.
-    assert_eq!(folder.smo_lines(), 2000 + 2, "SMO lines in serial.log");
+    assert_eq!(folder.smo_lines(), 2350 + 2, "SMO lines in serial.log");
     // SYNC + two TPDOs per cycle on the bus (and the setup's SYNC, NMT, heartbeats).
     let syncs = std::fs::read_to_string(out.join("can.log"))
         .unwrap()
@@ -146,10 +180,10 @@ fn track_writes_a_complete_run_folder_and_equals_the_simulation() {
         .count();
     assert_eq!(
         syncs,
-        2000 + 1,
+        2350 + 1,
         "SYNCs in can.log (the first samples' SYNC too)"
     );
-    assert!(folder.can_lines > 3 * 2000);
+    assert!(folder.can_lines > 3 * 2350);
     let run = folder.run();
     for key in [
         "wave",
@@ -294,4 +328,43 @@ fn one_sample_of_delay_on_both_sides_matches_the_simulation() {
         "an uncompensated sample of delay must hurt ITSMAIBC: {}",
         texts(&output)
     );
+}
+
+/// Runs back to back on one mock start where the first did: the end of a run brings the
+/// slider to rest at its start before the output goes to 0 (src/runtime/track_end.rs). Cut off
+/// at full speed instead (the reference at the start going up at 62.8 mm/s), the slider coasted
+/// 87 µm per run (9.0000, 9.0870, 9.1733 mm) and walked towards the limit.
+#[test]
+fn consecutive_track_runs_start_where_the_first_did() {
+    let mock = MockProcess::start(&[]);
+    let tmp = tempfile::tempdir().unwrap();
+    let mut starts = Vec::new();
+    for (i, wave) in ["sine", "triangle", "sine"].iter().enumerate() {
+        let out = tmp.path().join(format!("run{i}"));
+        let output = track(
+            &mock,
+            &out,
+            &[
+                "--wave",
+                wave,
+                "--freq",
+                "5",
+                "--amp",
+                "2",
+                "--duration",
+                "1",
+            ],
+        );
+        assert_eq!(output.status.code(), Some(0), "{}", texts(&output));
+        let folder = Folder::read(&out, &[]);
+        starts.push(folder.run()["start_position_mm"].as_f64().unwrap());
+    }
+    println!("start positions: {starts:?} mm");
+    assert_eq!(starts[0], START_MM);
+    for s in &starts[1..] {
+        assert!(
+            (s - START_MM).abs() < 0.005,
+            "each run ends at rest at its start: {starts:?}"
+        );
+    }
 }

@@ -31,8 +31,9 @@ fn vcan0_or_skip() -> bool {
     }
 }
 
-/// One 2.5 s run on the given transport: (e_rms, e_max, cycles, candump text).
-fn track_on(can: CanTransport) -> (f64, f64, u64, String) {
+/// One 2.5 s run on the given transport: (e_rms, e_max, (experiment cycles, cycles), candump
+/// text).
+fn track_on(can: CanTransport) -> (f64, f64, (u64, u64), String) {
     let mock = pum_device_mock::start(MockConfig {
         can,
         ..MockConfig::default()
@@ -68,7 +69,12 @@ fn track_on(can: CanTransport) -> (f64, f64, u64, String) {
     assert_eq!(result.timing.missing_samples, 0);
     let m = result.metrics.expect("metrics");
     let candump = std::fs::read_to_string(outcome.folder.can_log()).unwrap();
-    (m.e_rms_mm, m.e_max_mm, result.cycles, candump)
+    (
+        m.e_rms_mm,
+        m.e_max_mm,
+        (result.experiment_cycles, result.cycles),
+        candump,
+    )
 }
 
 #[test]
@@ -81,7 +87,8 @@ fn track_over_vcan_equals_track_over_slcan() {
     });
     let (rms_s, max_s, _, _) = track_on(CanTransport::Slcan { link: None });
     println!("vcan0: e_rms {rms_v:.6} e_max {max_v:.6}; slcan: e_rms {rms_s:.6} e_max {max_s:.6}");
-    assert_eq!(cycles, 2500);
+    // 2.5 s of experiment, then the end: to the trough at 2.55 s, 100 ms back, 200 ms of hold.
+    assert_eq!(cycles, (2500, 2500 + 350));
     assert!(
         candump.lines().any(|l| l.contains(" vcan0 080#")),
         "SYNCs on vcan0"

@@ -41,8 +41,14 @@ pub fn run_section(
         None => {
             let _ = writeln!(
                 s,
-                "Completed: {} of {} cycles.\n",
-                result.cycles, result.planned_cycles
+                "Completed: {} of {} cycles ({} of the experiment, whose figures these are, then \
+                 {} of the end: to rest, back to the start at {:.4} mm, a {:.1} s hold, 0 V).\n",
+                result.cycles,
+                result.planned_cycles,
+                result.experiment_cycles,
+                result.planned_cycles - result.experiment_cycles,
+                result.start_position_mm,
+                crate::runtime::track_end::END_HOLD_S,
             );
         }
     }

@@ -43,7 +43,8 @@ pub fn reduce(t: &[f64], y: &[f64]) -> Vec<(f64, f64)> {
 
 /// Draws the plots of `trace` into `folder` under `title`; returns the file stems written
 /// (`tracking`, `error`, `drive`, and `force`, `phases` when `surgery`). With
-/// `tracking_window_s` (two periods of a periodic reference) the tracking plot shows the last
+/// `tracking_window_s` (two periods of a periodic reference, and a track run's end after them)
+/// the tracking plot shows the last
 /// stretch of that length, where position and reference can be told apart (5 s of a 10 Hz
 /// triangle is a solid band); the error and drive plots always show the whole run.
 pub fn write_run_plots(
@@ -63,7 +64,11 @@ pub fn write_run_plots(
     let reference = reduce(&t[from..], &trace.reference_mm[from..]);
     let position = reduce(&t[from..], &trace.position_mm[from..]);
     let stem = folder.plot_stem("tracking");
-    let what = if from > 0 { " (last two periods)" } else { "" };
+    let what = if from > 0 {
+        " (the last two periods and the end)"
+    } else {
+        ""
+    };
     plot_series(
         &stem,
         &format!("{title}: position and reference{what}"),

@@ -90,6 +90,7 @@ pub fn run_entry(
     let more = json!({
         "cycles": result.cycles,
         "planned_cycles": result.planned_cycles,
+        "experiment_cycles": result.experiment_cycles,
         "wall_time_s": result.wall_time_s,
         "start_position_mm": result.start_position_mm,
         "window_mm": [result.window_mm.0, result.window_mm.1],

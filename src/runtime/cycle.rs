@@ -20,6 +20,7 @@ use super::interrupt;
 use super::sample_guard::{SampleGuard, SampleView};
 use super::stuck_encoder::StuckEncoderWatch;
 use super::timing_figures::CycleTiming;
+use super::track_end::TrackEnd;
 use super::{Pace, StopReason, run_result::StopRecord};
 use crate::can::{CycleSamples, SamplePairing, SensorEvent, SensorInput};
 use crate::control::ClosedLoop;
@@ -65,8 +66,14 @@ pub(crate) struct SurgeryCycle {
 /// What moves the stage.
 #[derive(Debug)]
 pub(crate) enum CycleMotion {
-    /// A fixed reference (`track`), held by the [`ClosedLoop`].
-    Track,
+    /// A fixed reference (`track`), held by the [`ClosedLoop`] for the experiment's cycles,
+    /// then its [`TrackEnd`] (the wave to rest, back to the start, a hold).
+    Track {
+        /// Cycles of the experiment (`--duration`): the metrics cover these.
+        experiment_cycles: u64,
+        /// The reference from the experiment's end on.
+        end: TrackEnd,
+    },
     /// The surgery sequencer.
     Surgery(Box<SurgeryCycle>),
 }
@@ -75,6 +82,8 @@ pub(crate) enum CycleMotion {
 pub(crate) const TRACK_PHASE: u16 = 0;
 /// The phase of the records after a stop.
 pub(crate) const TRACK_STOPPED_PHASE: u16 = 1;
+/// The phase of the end's records (track_end.rs).
+pub(crate) const TRACK_END_PHASE: u16 = 2;
 
 /// What the cycle computed for the output and the record.
 #[derive(Debug, Clone, Copy)]
@@ -359,11 +368,19 @@ impl MotionRun {
                 .take()
                 .and_then(|(cycle, us)| (cycle == k).then_some(us)),
         };
-        self.metrics.push(MetricSample {
-            t_s: record.t_s,
-            error_mm: record.error_mm,
-            u_volts: record.u_volts,
-        });
+        let in_experiment = match &self.motion {
+            CycleMotion::Track {
+                experiment_cycles, ..
+            } => k < *experiment_cycles,
+            CycleMotion::Surgery(_) => true,
+        };
+        if in_experiment {
+            self.metrics.push(MetricSample {
+                t_s: record.t_s,
+                error_mm: record.error_mm,
+                u_volts: record.u_volts,
+            });
+        }
         if let Some(previous) = self.pending.replace(record)
             && self.records.try_send(previous).is_err()
         {
@@ -377,10 +394,18 @@ impl MotionRun {
     fn reference_and_law(&mut self, k: u64, view: &SampleView) -> Output {
         let stopping = self.stop.is_some();
         match &mut self.motion {
-            CycleMotion::Track => {
+            CycleMotion::Track {
+                experiment_cycles,
+                end,
+            } => {
+                let in_experiment = k < *experiment_cycles;
                 if stopping {
                     let t_s = self.closed_loop.reference_instants(k).0;
-                    let reference_mm = self.closed_loop.reference().sample(t_s).position_mm;
+                    let reference_mm = if in_experiment {
+                        self.closed_loop.reference().sample(t_s).position_mm
+                    } else {
+                        end.sample(t_s).position_mm
+                    };
                     return Output {
                         reference_mm,
                         error_mm: view.position_mm - reference_mm,
@@ -389,13 +414,23 @@ impl MotionRun {
                         phase: TRACK_STOPPED_PHASE,
                     };
                 }
-                let out = self.closed_loop.step(k, view.position_mm);
+                let (out, phase) = if in_experiment {
+                    (self.closed_loop.step(k, view.position_mm), TRACK_PHASE)
+                } else {
+                    let (t_s, t_law_s) = self.closed_loop.reference_instants(k);
+                    let reference = end.sample(t_s);
+                    let law_reference = end.sample(t_law_s);
+                    let out =
+                        self.closed_loop
+                            .step_with(k, view.position_mm, reference, law_reference);
+                    (out, TRACK_END_PHASE)
+                };
                 Output {
                     reference_mm: out.reference.position_mm,
                     error_mm: out.error_mm,
                     smo: out.smo,
                     u_volts: out.u_applied_volts,
-                    phase: TRACK_PHASE,
+                    phase,
                 }
             }
             CycleMotion::Surgery(s) => {
@@ -522,7 +557,7 @@ impl MotionRun {
     fn flow(&self, k: u64, smo: i32) -> Flow {
         let last = k + 1 >= self.max_cycles;
         let over = match &self.motion {
-            CycleMotion::Track => self.stop.is_some() && smo == 0,
+            CycleMotion::Track { .. } => self.stop.is_some() && smo == 0,
             CycleMotion::Surgery(s) => {
                 (self.hard_stop && smo == 0) || s.sequencer.is_finished() || s.on_abort.is_off()
             }

@@ -72,7 +72,8 @@ impl JobOutcome {
 /// The names of the phase indices of a run's records.
 fn phase_names(spec: &RunSpec) -> Vec<String> {
     match &spec.motion {
-        MotionSpec::Track(_) => vec!["track".into(), "stopped".into()],
+        // Indices TRACK_PHASE, TRACK_STOPPED_PHASE, TRACK_END_PHASE (cycle.rs).
+        MotionSpec::Track(_) => vec!["track".into(), "stopped".into(), "end".into()],
         MotionSpec::Surgery(p) => {
             let mut names: Vec<String> = p.steps.iter().map(|s| s.name.clone()).collect();
             names
@@ -91,8 +92,10 @@ pub fn compare_with_simulation(
     shift_mm: f64,
     sim: &SimResult,
 ) -> SimulatedFigures {
+    // The simulation covers the experiment (`--duration`); a track run's end (track_end.rs)
+    // follows it in the trace and is not compared.
     let n = trace.len().min(sim.trace.len());
-    let mut identical = trace.len() == sim.trace.len();
+    let mut identical = trace.len() >= sim.trace.len();
     let mut max_diff: f64 = 0.0;
     for k in 0..n {
         let stack_counts = (trace.position_mm[k] * 1e4).round() as i64;
@@ -157,8 +160,12 @@ pub fn run_to_folder(
                 simulated = Some(compare_with_simulation(t, shift_mm, sim));
             }
             if let Some(t) = trace.as_ref().filter(|t| !t.is_empty()) {
+                // The last two periods of the experiment, and the end after them.
+                let end_s = r.planned_cycles.saturating_sub(r.experiment_cycles) as f64 / r.rate_hz;
                 let two_periods_s = match (r.wave, r.frequency_hz) {
-                    (Some(Wave::Sine | Wave::Triangle), Some(f)) if f > 0.0 => Some(2.0 / f),
+                    (Some(Wave::Sine | Wave::Triangle), Some(f)) if f > 0.0 => {
+                        Some(2.0 / f + end_s)
+                    }
                     _ => None,
                 };
                 match write_run_plots(&folder, title, t, r.surgery.is_some(), two_periods_s) {

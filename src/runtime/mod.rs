@@ -9,7 +9,8 @@
 //!   lockstep mock: the next SYNC as soon as the drive is handed over).
 //! - [`StopReason`] ([`stop_reason`]): why a run stopped, and how many cycles each fault takes to
 //!   stop the motor; [`sample_guard`]: the hold-once rule, fault flags, the position window;
-//!   [`stuck_encoder`]: an encoder whose counts stand still under a drive that moves the slider.
+//!   [`stuck_encoder`]: an encoder whose counts stand still under a drive that moves the slider;
+//!   [`track_end`]: how a `track` run ends (at rest, back at its start, then 0 V).
 //! - [`timing_figures`]: jitter, latency, samples, queue depth, bus load, the naive-sleep
 //!   baseline; [`timing`]: the fixed-memory histograms; [`realtime`]: SCHED_FIFO / mlockall.
 //! - [`interrupt`]: Ctrl-C as a counter the cycle reads.
@@ -31,6 +32,7 @@ pub mod stop_reason;
 pub mod stuck_encoder;
 pub mod timing;
 pub mod timing_figures;
+pub mod track_end;
 
 pub use cycle::{Flow, MotionRun};
 pub use error::RuntimeError;

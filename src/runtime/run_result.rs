@@ -94,6 +94,9 @@ pub struct RunResult {
     pub window_mm: (f64, f64),
     /// Cycles planned.
     pub planned_cycles: u64,
+    /// The cycles of the experiment: `track`'s `--duration` (the planned cycles less the end's,
+    /// track_end.rs), which the metrics cover; a surgery's planned cycles.
+    pub experiment_cycles: u64,
     /// Cycles run.
     pub cycles: u64,
     /// Wall time of the motion (s).

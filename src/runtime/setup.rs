@@ -13,11 +13,13 @@ use super::run_result::CompensationReport;
 use super::sample_guard::SampleGuard;
 use super::timing::MicrosHistogram;
 use super::timing_figures::measure_naive_sleep;
+use super::track_end::TrackEnd;
 use super::{MotionSpec, Pace, RunSpec, RuntimeError, interrupt};
 use crate::can::heartbeat::{NODES, node_index};
 use crate::can::{SamplePairing, SensorEvent, SensorInput, SensorRxConfig, SensorRxStats};
 use crate::control::{
-    ClosedLoop, ControllerConfig, DelaySamples, MAX_DELAY_SAMPLES, SamplePeriod, eso,
+    ClosedLoop, ClosedLoopError, ControllerConfig, DelaySamples, MAX_DELAY_SAMPLES, SamplePeriod,
+    eso,
 };
 use crate::gcs::link_budget::DEFAULT_ERROR_POLL;
 use crate::gcs::{BoxInfo, C867, DriverConfig, LinkBudget, RunLinkConfig, Verdict};
@@ -356,14 +358,27 @@ pub fn prepare_motion(
                 let reference = t
                     .wave
                     .reference(t.amplitude_mm, t.frequency_hz, start_position_mm);
-                let cycles = (t.duration_s / ts_s).round() as u64;
+                let experiment_cycles = (t.duration_s / ts_s).round() as u64;
                 // The same window as the offline simulation of the same run.
                 let window_start_s =
                     SimRun::new(controller, reference.clone(), t.duration_s).window_start_s();
+                // The end: to rest, back to the start, a hold (track_end.rs).
+                let end = TrackEnd::new(
+                    t.wave,
+                    reference.clone(),
+                    t.frequency_hz,
+                    start_position_mm,
+                    experiment_cycles as f64 * ts_s,
+                )
+                .map_err(ClosedLoopError::from)?;
+                let cycles = experiment_cycles + end.cycles(ts_s);
                 let cycle = ClosedLoop::new(&controller, reference, start_position_mm)?;
                 (
                     cycle,
-                    CycleMotion::Track,
+                    CycleMotion::Track {
+                        experiment_cycles,
+                        end,
+                    },
                     (low_mm, high_mm),
                     cycles,
                     window_start_s,

@@ -200,8 +200,14 @@ pub fn finish(mut run: MotionRun, ctx: RunContext, spec: &RunSpec) -> RunResult 
         latency,
         samples_in,
     };
+    let experiment_cycles = match &motion {
+        CycleMotion::Track {
+            experiment_cycles, ..
+        } => *experiment_cycles,
+        CycleMotion::Surgery(_) => ctx.planned_cycles,
+    };
     let surgery = match motion {
-        CycleMotion::Track => None,
+        CycleMotion::Track { .. } => None,
         CycleMotion::Surgery(s) => Some(SurgeryRun {
             sequencer: s.sequencer,
             events: s.events,
@@ -231,6 +237,7 @@ pub fn finish(mut run: MotionRun, ctx: RunContext, spec: &RunSpec) -> RunResult 
         start_position_mm: ctx.start_position_mm,
         window_mm: ctx.window_mm,
         planned_cycles: ctx.planned_cycles,
+        experiment_cycles,
         cycles: run_cycles,
         wall_time_s: window_s,
         metrics: metrics.finish(),
