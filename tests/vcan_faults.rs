@@ -84,13 +84,18 @@ fn on_vcan_the_nodes_vanishing_stop_the_motor_on_the_first_cycle_without_them() 
         .iter()
         .position(|&s| s != SampleStatus::Ok)
         .expect("a cycle without samples");
-    // The mock's last SYNC, and the first the nodes did not see: where the samples stop.
-    let last_sampled = run.truth.len() - 1 - run.offset;
+    // The cycles the encoder node answered: where the samples stop. (Not the mock's truth: the
+    // close lands on the mock's background tick, so the SYNC it coincides with may or may not
+    // be sampled before the nodes go — under TCG in the VM both happen.)
+    let answered = run.stats.encoder_tpdos as usize - run.offset;
     println!(
-        "vcan0: the nodes answered up to cycle {last_sampled}; {}; stop {stop:?}",
+        "vcan0: the encoder node answered cycles 0..{answered}, the mock sampled {} SYNCs of the \
+         motion; {}; stop {stop:?}",
+        run.truth.len() - run.offset,
         run.stats.faults_fired.join("; ")
     );
-    assert_eq!(first_without, last_sampled + 1);
+    assert_eq!(first_without, answered);
+    assert!((answered..=answered + 1).contains(&(run.truth.len() - run.offset)));
     assert_eq!(
         trace.force[first_without],
         SampleStatus::Held,
@@ -99,7 +104,7 @@ fn on_vcan_the_nodes_vanishing_stop_the_motor_on_the_first_cycle_without_them() 
     assert_eq!((stop.detected, stop.zero), (first_without, first_without));
     assert!(run.probe.is_none(), "no node answers any more");
     assert!(can_log(&run).lines().any(|l| l.contains(" vcan0 080#")));
-    run.assert_plant_followed_the_drive(0..last_sampled + 1);
+    run.assert_plant_followed_the_drive(0..run.truth.len() - run.offset);
 }
 
 #[test]
