@@ -71,7 +71,7 @@ pub struct SoakArgs {
     #[arg(long, default_value = "itsmaibc", value_name = "LAW")]
     pub controller: LawKind,
     /// How often the process's RSS is read, s.
-    #[arg(long, default_value_t = 5.0, value_name = "S")]
+    #[arg(long, default_value_t = 1.0, value_name = "S")]
     pub rss_interval_s: f64,
     /// Missing samples in a row held before the run stops. 5, as `demo --realtime`: a shared
     /// 2-core VM misses the 0.8 ms sample deadline in short bursts. Not more: the law runs blind
@@ -212,27 +212,29 @@ fn slope_kb_per_min(samples: &[MemorySample]) -> Option<f64> {
     (den > 0.0).then(|| num / den * 60.0)
 }
 
-/// Least-squares slope of RSS over time within segments, kB per minute: one common slope with
-/// an intercept per segment, so that what a segment's setup and teardown leave behind (the
-/// allocator keeps freed rings for the next run) does not count as growth while running.
+/// The median of the least-squares RSS slopes of the segments with at least three motion
+/// samples, kB per minute: growth while running, without what a segment's setup and teardown
+/// leave behind (the allocator keeps freed rings for the next run) and without the odd segment
+/// in which the allocator hands memory back (measured: one segment of eight fell by 9 MB).
 fn slope_within_segments_kb_per_min(samples: &[MemorySample]) -> Option<f64> {
-    let mut groups: std::collections::BTreeMap<usize, Vec<&MemorySample>> = Default::default();
+    let mut groups: std::collections::BTreeMap<usize, Vec<MemorySample>> = Default::default();
     for s in samples {
         if let Some(seg) = s.segment {
-            groups.entry(seg).or_default().push(s);
+            groups.entry(seg).or_default().push(*s);
         }
     }
-    let (mut num, mut den) = (0.0, 0.0);
-    for g in groups.values().filter(|g| g.len() >= 2) {
-        let n = g.len() as f64;
-        let mean_t = g.iter().map(|s| s.t_s).sum::<f64>() / n;
-        let mean_r = g.iter().map(|s| s.rss_kb as f64).sum::<f64>() / n;
-        for s in g {
-            num += (s.t_s - mean_t) * (s.rss_kb as f64 - mean_r);
-            den += (s.t_s - mean_t).powi(2);
-        }
+    let mut slopes: Vec<f64> = groups
+        .values()
+        .filter(|g| g.len() >= 3)
+        .filter_map(|g| slope_kb_per_min(g))
+        .collect();
+    slopes.sort_by(f64::total_cmp);
+    let n = slopes.len();
+    match n {
+        0 => None,
+        _ if n % 2 == 1 => Some(slopes[n / 2]),
+        _ => Some(0.5 * (slopes[n / 2 - 1] + slopes[n / 2])),
     }
-    (den > 0.0).then(|| num / den * 60.0)
 }
 
 /// Exact percentiles of whole microseconds (sorts `values`).
@@ -615,6 +617,8 @@ pub fn run(args: SoakArgs) -> CliResult {
             "warm_up_s": WARM_UP_S,
             "slope_after_warm_up_kb_per_min": slope_settled,
             "slope_within_segments_kb_per_min": slope_within,
+            "slope_within_segments_note": "the median of the segments' own slopes (segments \
+                     with at least three samples in motion)",
             "start_after_warm_up_kb": rss(settled.first()),
             "samples": memory.iter().map(|s| json!([s.t_s, s.rss_kb, s.segment, s.trace_bytes])).collect::<Vec<_>>(),
         },
@@ -749,24 +753,33 @@ mod tests {
             segment: Some(seg),
             ..sample(t_s, rss_kb, 0)
         };
-        // Flat within each segment, 500 kB more from one to the next: no growth while running.
+        // Flat within each segment, 500 kB more from one to the next, and one segment where
+        // the allocator gave memory back: no growth while running.
         let steps = [
             at(0, 0.0, 1000),
             at(0, 5.0, 1000),
+            at(0, 9.0, 1000),
             at(1, 10.0, 1500),
             at(1, 15.0, 1500),
+            at(1, 19.0, 1500),
+            at(2, 20.0, 1500),
+            at(2, 25.0, 1500),
+            at(2, 29.0, 1500),
+            at(3, 30.0, 1500),
+            at(3, 35.0, 900),
+            at(3, 39.0, 900),
         ];
         assert_eq!(slope_within_segments_kb_per_min(&steps), Some(0.0));
-        assert!(slope_kb_per_min(&steps).unwrap() > 0.0);
-        // 10 kB per 6 s in both segments: 100 kB/min.
-        let growing = [
-            at(0, 0.0, 1000),
-            at(0, 6.0, 1010),
-            at(1, 20.0, 3000),
-            at(1, 26.0, 3010),
-        ];
+        assert!(slope_kb_per_min(&steps[..9]).unwrap() > 0.0);
+        // 10 kB per 6 s in every segment: 100 kB/min.
+        let growing: Vec<_> = (0..3)
+            .flat_map(|seg| {
+                (0..3).map(move |i| at(seg, 20.0 * seg as f64 + 6.0 * i as f64, 1000 + 10 * i))
+            })
+            .collect();
         assert!((slope_within_segments_kb_per_min(&growing).unwrap() - 100.0).abs() < 1e-9);
-        assert_eq!(slope_within_segments_kb_per_min(&steps[..1]), None);
+        // Segments of fewer than three samples say nothing.
+        assert_eq!(slope_within_segments_kb_per_min(&steps[..2]), None);
     }
 
     #[test]
