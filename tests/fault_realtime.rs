@@ -118,3 +118,40 @@ fn a_closed_serial_line_in_real_time_stops_the_cycle_at_once() {
         stop.zero - onset
     );
 }
+
+#[test]
+fn a_stuck_encoder_in_real_time_is_stopped_by_the_stuck_rule_on_wall_clock_time() {
+    // The rule counts stage time, which on the wall clock is the time between SYNCs: a real
+    // freeze must still be caught (and catch-up cycles after a stall must not be: unit test in
+    // src/runtime/stuck_encoder.rs).
+    let run = realtime("stuck-sensor:node=encoder,at=1", 50);
+    let onset = run.onset_cycle(AT_S);
+    figures(&run, onset, "stuck encoder");
+    let stop = assert_stopped(
+        &run,
+        Stopped {
+            kind: "encoder_stuck",
+            words: &["encoder node (id 1)", "stuck", "did not change", " ms)"],
+            confirmed: true,
+            line_alive: true,
+        },
+    );
+    assert!(stop.detected >= onset);
+    assert_eq!(stop.zero, stop.detected, "the detecting cycle drives 0");
+    let trace = &run.folder.trace;
+    let frozen = trace.position_mm[onset];
+    assert!(
+        trace.position_mm[onset..=stop.zero]
+            .iter()
+            .all(|&y| y == frozen),
+        "the reading stood still from the onset"
+    );
+    let x = |j: usize| run.truth_at(j).x_mm;
+    println!(
+        "stuck encoder in real time: {} cycle(s) from the onset to the zero drive; the slider \
+         moved {:.4} mm meanwhile",
+        stop.zero - onset,
+        (x(stop.zero) - x(onset)).abs()
+    );
+    assert_eq!(run.drive_after_run_volts(), 0.0);
+}

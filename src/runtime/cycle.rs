@@ -78,6 +78,19 @@ pub(crate) enum CycleMotion {
     Surgery(Box<SurgeryCycle>),
 }
 
+impl CycleMotion {
+    /// Whether cycle k belongs to the experiment, which the metrics cover (not a track's end).
+    #[inline]
+    fn in_experiment(&self, k: u64) -> bool {
+        match self {
+            CycleMotion::Track {
+                experiment_cycles, ..
+            } => k < *experiment_cycles,
+            CycleMotion::Surgery(_) => true,
+        }
+    }
+}
+
 /// Phase indices of `track` records.
 pub(crate) const TRACK_PHASE: u16 = 0;
 /// The phase of the records after a stop.
@@ -291,7 +304,22 @@ impl MotionRun {
             .encoder
             .filter(|_| view.encoder_valid)
             .map(|r| r.counts);
-        if let Some(reason) = self.stuck_encoder.observe(counts) {
+        let interval = match self.pace {
+            // The lockstep mock's stage advances one period per SYNC, whatever the wall clock.
+            Pace::Free => self.clock.period(),
+            // On the wall clock the stage moves between the SYNCs: after a stall the catch-up
+            // cycles are microseconds apart (stuck_encoder.rs).
+            Pace::Realtime => match k
+                .checked_sub(1)
+                .map(|p| self.sync_ring[(p as usize) % SYNC_RING])
+            {
+                Some((p, Some(previous))) if p + 1 == k => {
+                    sync_at.saturating_duration_since(previous)
+                }
+                _ => self.clock.period(),
+            },
+        };
+        if let Some(reason) = self.stuck_encoder.observe(counts, interval) {
             self.fault(k, reason);
         }
         // Link events in since the last cycle (an `ERR?` code, garbage, a closed line): a
@@ -368,13 +396,7 @@ impl MotionRun {
                 .take()
                 .and_then(|(cycle, us)| (cycle == k).then_some(us)),
         };
-        let in_experiment = match &self.motion {
-            CycleMotion::Track {
-                experiment_cycles, ..
-            } => k < *experiment_cycles,
-            CycleMotion::Surgery(_) => true,
-        };
-        if in_experiment {
+        if self.motion.in_experiment(k) {
             self.metrics.push(MetricSample {
                 t_s: record.t_s,
                 error_mm: record.error_mm,
@@ -398,14 +420,10 @@ impl MotionRun {
                 experiment_cycles,
                 end,
             } => {
-                let in_experiment = k < *experiment_cycles;
                 if stopping {
+                    // The end's reference is the wave itself up to the wave's next rest.
                     let t_s = self.closed_loop.reference_instants(k).0;
-                    let reference_mm = if in_experiment {
-                        self.closed_loop.reference().sample(t_s).position_mm
-                    } else {
-                        end.sample(t_s).position_mm
-                    };
+                    let reference_mm = end.sample(t_s).position_mm;
                     return Output {
                         reference_mm,
                         error_mm: view.position_mm - reference_mm,
@@ -414,7 +432,7 @@ impl MotionRun {
                         phase: TRACK_STOPPED_PHASE,
                     };
                 }
-                let (out, phase) = if in_experiment {
+                let (out, phase) = if k < *experiment_cycles {
                     (self.closed_loop.step(k, view.position_mm), TRACK_PHASE)
                 } else {
                     let (t_s, t_law_s) = self.closed_loop.reference_instants(k);

@@ -13,7 +13,7 @@
 //! | sensor fault flag in the TPDO status | the cycle of the sample | same cycle (0) |
 //! | EMCY from a node | the cycle that drains it (≤ 1 after it arrives) | same cycle |
 //! | position outside the run's window or `TMN?`/`TMX?` | the cycle of the sample | same cycle (0) |
-//! | encoder stuck: the counts stand still under a drive that moves the slider (`stuck_encoder`) | the 3rd cycle in a row whose counts equal the previous ones after a ≥ 3.5 V same-sign drive | same cycle (0) |
+//! | encoder stuck: the counts stand still under a drive that moves the slider (`stuck_encoder`) | the 3rd cycle in a row (and ≥ 3 ms) whose counts equal the previous ones after a ≥ 3.5 V same-sign drive | same cycle (0) |
 //! | heartbeat loss | the rx thread after 300 ms of silence (3 heartbeats) | the next cycle |
 //! | serial line closed / write failed / garbage | the cycle the event arrives in (link events are drained before the law and again after the drive) | the first cycle whose law runs after the event arrived: `cycles_to_zero_drive` ≤ 1, at most one law value leaves after it (the write may be impossible: then `#24` cannot go either) |
 //! | box silent (`ERR?` poll unanswered) | poll interval (100 ms) + answer timeout (500 ms) | as for the serial events (≤ 1) |
@@ -69,6 +69,8 @@ pub enum StopReason {
     EncoderStuck {
         /// Consecutive cycles the counts did not change.
         cycles: u32,
+        /// The stage time they span (µs).
+        still_us: u64,
         /// The drive applied over the last of them (V).
         drive_volts: f64,
     },
@@ -257,12 +259,15 @@ impl fmt::Display for StopReason {
             ),
             StopReason::EncoderStuck {
                 cycles,
+                still_us,
                 drive_volts,
             } => write!(
                 f,
                 "the {} is stuck: its position did not change by one count on {cycles} \
-                 consecutive cycles under a drive of {drive_volts:.2} V, which moves the slider",
-                node_name(Node::Encoder)
+                 consecutive cycles ({:.1} ms) under a drive of {drive_volts:.2} V, which moves \
+                 the slider",
+                node_name(Node::Encoder),
+                still_us as f64 / 1000.0
             ),
             StopReason::ForceOverload => f.write_str("the force sensor reports overload"),
             StopReason::PositionOutsideLimits {
