@@ -331,11 +331,22 @@ fn the_can_adapter_vanishing_stops_the_motor_on_the_first_cycle_without_it() {
     let run = track(&[at("can-close")], &[]);
     let k = run.onset_cycle(AT_S);
     report_line(&run, k);
+    // Whichever notices first: the rx thread reading the closed adapter, or the cycle writing
+    // its next SYNC to it (both happen; stated: the same cycle either way). The line names the
+    // adapter and says to check it in both.
+    let kind = run.report()["stop"]["kind"]
+        .as_str()
+        .unwrap_or_default()
+        .to_owned();
     let stop = assert_stopped(
         &run,
         Stopped {
-            kind: "can_bus_error",
-            words: &["CAN transport failed", "slcan:", "adapter"],
+            kind: if kind == "sync_failed" {
+                "sync_failed"
+            } else {
+                "can_bus_error"
+            },
+            words: &["CAN transport", "slcan:", "is the adapter still connected?"],
             confirmed: true,
             line_alive: true,
         },

@@ -255,7 +255,12 @@ impl MotionRun {
         // 2. SYNC with the next counter; the nodes answer it with their TPDOs.
         let (counter, sync_at) = match self.input.master.send_sync() {
             Ok(sent) => (sent.counter, sent.at),
-            Err(_) => {
+            Err(e) => {
+                // The transport's own words (which adapter, what failed) for the abort line;
+                // formatting allocates, once, on the way out.
+                if self.bus_error_detail.is_none() {
+                    self.bus_error_detail = Some(e.to_string());
+                }
                 self.fault(k, StopReason::SyncFailed);
                 (self.input.master.next_counter(), Instant::now())
             }

@@ -297,7 +297,7 @@ impl fmt::Display for StopReason {
             }
             StopReason::WriterGone => f.write_str("the serial writer has stopped"),
             StopReason::CanBusError => f.write_str("the CAN transport failed"),
-            StopReason::SyncFailed => f.write_str("a SYNC could not be sent"),
+            StopReason::SyncFailed => f.write_str("a SYNC could not be sent on the CAN transport"),
             StopReason::Interrupted => f.write_str("interrupted (Ctrl-C)"),
             StopReason::ProcedureAborted => f.write_str("the procedure aborted"),
         }
