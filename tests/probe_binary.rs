@@ -4,33 +4,20 @@
 
 mod can_support;
 mod driver_support;
+mod runtime_support;
 
-use std::process::{Command, Output, Stdio};
+use std::process::Output;
 use std::sync::atomic::Ordering;
-use std::time::{Duration, Instant};
 
 use can_support::{Acks, SlcanPeer};
 use driver_support::ReactiveBox;
+use runtime_support::{bridge, strings};
 
-/// Runs the binary, killing it if it takes longer than a generous timeout.
+/// `pum-bridge probe ARGS`, killed if it takes longer than the shared child timeout.
 fn probe(args: &[&str]) -> Output {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_pum-bridge"))
-        .arg("probe")
-        .args(args)
-        .env("RUST_LOG", "warn")
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("spawn pum-bridge");
-    let deadline = Instant::now() + Duration::from_secs(60);
-    while child.try_wait().unwrap().is_none() {
-        if Instant::now() > deadline {
-            let _ = child.kill();
-            panic!("pum-bridge probe did not finish in 60 s");
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    child.wait_with_output().unwrap()
+    let mut all = strings(&["probe"]);
+    all.extend(strings(args));
+    bridge(&all)
 }
 
 #[test]

@@ -2,29 +2,18 @@
 //! test's process; the binary opens its ptys like a box and an adapter): exit 0 and one JSON
 //! object with every field; a missing port exits 1 and names it; a box that falls silent exits 1.
 
-use std::process::{Command, Output, Stdio};
-use std::time::{Duration, Instant};
+use std::process::Output;
 
 use pum_device_mock::{Fault, MockConfig, MockHandle};
 
+mod runtime_support;
+use runtime_support::{bridge, strings};
+
+/// `pum-bridge probe ARGS`, killed if it takes longer than the shared child timeout.
 fn probe(args: &[&str]) -> Output {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_pum-bridge"))
-        .arg("probe")
-        .args(args)
-        .env("RUST_LOG", "warn")
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("spawn pum-bridge");
-    let deadline = Instant::now() + Duration::from_secs(60);
-    while child.try_wait().unwrap().is_none() {
-        if Instant::now() > deadline {
-            let _ = child.kill();
-            panic!("pum-bridge probe did not finish in 60 s");
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    child.wait_with_output().unwrap()
+    let mut all = strings(&["probe"]);
+    all.extend(strings(args));
+    bridge(&all)
 }
 
 fn mock(faults: &[&str]) -> MockHandle {
