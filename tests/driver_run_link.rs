@@ -9,7 +9,7 @@ use std::time::{Duration, Instant};
 
 use driver_support::{ReactiveBox, Seen};
 use pum_bridge::gcs::{
-    C867, DriveRefused, DriverConfig, LinkEvent, LinkSide, RunLinkConfig, SerialLink,
+    C867, DriveRefused, DriverConfig, LinkEvent, LinkSide, RunLinkConfig, RunLinkStats, SerialLink,
     format_serial_log_line,
 };
 use pum_protocols::gcs::SingleByte;
@@ -142,6 +142,61 @@ fn drive_values_go_out_in_order_and_polls_are_answered() {
     assert!(log.iter().any(|l| l.ends_with("-> ERR?<0x0A>")));
     assert!(log.iter().any(|l| l.ends_with("<- 0<0x0A>")));
     peer.stop();
+}
+
+/// Drives `n` values paced at 500 µs; per value, whether its `DriveWritten` was already in the
+/// event channel when `drive` returned (only a write by the calling thread can be).
+fn drive_and_see_who_wrote(
+    config: RunLinkConfig,
+    n: u64,
+) -> (Vec<bool>, RunLinkStats, Vec<String>) {
+    let peer = ReactiveBox::start();
+    let link = connect(&peer).into_run_link(config).unwrap();
+    let mut at_return = Vec::new();
+    for cycle in 0..n {
+        link.drive(cycle, (cycle as i32) * 7).unwrap();
+        let written_now = link
+            .events()
+            .try_iter()
+            .any(|e| matches!(e, LinkEvent::DriveWritten { cycle: c, .. } if c == cycle));
+        at_return.push(written_now);
+        std::thread::sleep(Duration::from_micros(500));
+    }
+    std::thread::sleep(Duration::from_millis(100));
+    let (_driver, stats, _) = link.finish().unwrap();
+    let lines = smo_lines(&peer);
+    peer.stop();
+    (at_return, stats, lines)
+}
+
+#[test]
+fn a_free_line_is_written_by_the_calling_thread_and_the_order_holds() {
+    let expected: Vec<String> = (0..400).map(|k| format!("SMO 1 {}", k * 7)).collect();
+    let (at_return, stats, lines) = drive_and_see_who_wrote(fast_polls(), 400);
+    assert_eq!(lines, expected, "every value once, in order");
+    assert_eq!(stats.drives_written, 400);
+    let through = at_return.iter().filter(|&&w| w).count() as u64;
+    // Written before `drive` returned is exactly what the counter calls write-through.
+    assert_eq!(through, stats.drives_written_through, "{stats:?}");
+    // A value falls back to the writer only while a poll holds the line (µs every 20 ms).
+    assert!(
+        through >= 300,
+        "only {through} of 400 written through: {stats:?}"
+    );
+    assert_eq!(stats.drives_superseded, 0);
+
+    // Without write-through the writer thread writes them all, after `drive` returned.
+    let (at_return, stats, lines) = drive_and_see_who_wrote(
+        RunLinkConfig {
+            write_through: false,
+            ..fast_polls()
+        },
+        400,
+    );
+    assert_eq!(lines, expected);
+    assert_eq!(stats.drives_written_through, 0, "{stats:?}");
+    assert_eq!(stats.drives_written, 400);
+    drop(at_return);
 }
 
 #[test]

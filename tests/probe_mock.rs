@@ -104,6 +104,11 @@ fn probe_against_a_silent_box_exits_1_and_says_what_to_check() {
     let out = probe(&["--port", &port, "--can", &can, "--measure-s", "0.2"]);
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(1), "{stderr}");
+    // No --link: the mock's pty is taken as usb, what the mock emulates, and said so.
+    assert!(
+        stderr.contains("link: usb (the port is a pty, as pum-mock's, which emulates usb"),
+        "{stderr}"
+    );
     assert!(
         stderr.contains(
             "the box does not answer: ERR? (the connect's first query): no answer within"
@@ -111,7 +116,7 @@ fn probe_against_a_silent_box_exits_1_and_says_what_to_check() {
         "{stderr}"
     );
     assert!(
-        stderr.contains("the baud (rs232:115200; it must match the box) or --link usb"),
+        stderr.contains("the link (usb; a box on RS-232 needs --link rs232:BAUD)"),
         "{stderr}"
     );
     handle.shutdown();

@@ -36,8 +36,8 @@ use crate::record::RunFolder;
 use crate::report::markdown::surgery_section;
 use crate::report::run_report::{relative, report_json, write_json};
 use crate::runtime::{
-    MotionSpec, Pace, RunSpec, SafetyConfig, TrackSpec, Wave, interrupt, job::JobOutcome,
-    job::Output, job::run_to_folder,
+    MotionSpec, Pace, REALTIME_MISSES_HELD, RunSpec, SafetyConfig, TrackSpec, Wave, interrupt,
+    job::JobOutcome, job::Output, job::run_to_folder,
 };
 use crate::sim::{Compensation, SimResult, simulate};
 use crate::surgery::Procedure;
@@ -366,9 +366,9 @@ pub fn run(args: DemoArgs) -> CliResult {
         if args.realtime {
             format!(
                 " Realtime: the mock's plant on the wall clock, the bridge on real deadlines; \
-                 up to {REALTIME_DEMO_MISSES} missing samples in a row are held (the default \
-                 is once) because a shared 2-core machine misses sample deadlines in bursts; \
-                 the timing figures of each run say how often."
+                 up to {REALTIME_MISSES_HELD} missing samples in a row are held (the realtime \
+                 default) because a stock kernel misses sample deadlines in bursts; the timing \
+                 figures of each run say how often."
             )
         } else {
             String::new()
@@ -508,11 +508,6 @@ pub fn run(args: DemoArgs) -> CliResult {
     Ok(ExitCode::SUCCESS)
 }
 
-/// Missing samples in a row the realtime demo holds: the mock in realtime on a shared 2-core
-/// machine misses the sample deadline now and then in bursts (the scheduler), which the default
-/// rule (hold once) turns into a stop. On hardware, and in `track`/`surgery`, the default holds.
-const REALTIME_DEMO_MISSES: u32 = 5;
-
 fn demo_spec(
     mock: &pum_device_mock::MockHandle,
     pace: Pace,
@@ -542,13 +537,7 @@ fn demo_spec(
         no_preflight: true,
         adaptation: Adaptation::DeadZone,
         motion,
-        safety: SafetyConfig {
-            max_consecutive_misses: match pace {
-                Pace::Realtime => REALTIME_DEMO_MISSES,
-                Pace::Free => SafetyConfig::default().max_consecutive_misses,
-            },
-            ..SafetyConfig::default()
-        },
+        safety: SafetyConfig::default(),
         naive_baseline: Duration::from_millis(500),
         heartbeat_wait: Duration::from_secs(1),
         guard: Some(crate::runtime::output_guard::this_binary()?),

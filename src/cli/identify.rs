@@ -31,8 +31,8 @@ pub struct IdentifyArgs {
     /// The RS-232 baud set on the box: the same as `--link rs232:BAUD`.
     #[arg(long, conflicts_with = "link", value_name = "BAUD")]
     pub baud: Option<u32>,
-    /// The link: `usb` for the C-867.160's USB port, or `rs232:BAUD` [default: rs232:115200,
-    /// the box's factory RS-232 setting].
+    /// The link: `usb` for the C-867.160's USB port, or `rs232:BAUD` [default: from the port:
+    /// usb for PI's USB device (1a72:*) and a pty (pum-mock emulates usb), else rs232:115200].
     #[arg(long, value_name = "usb|rs232:BAUD")]
     pub link: Option<SerialLink>,
     /// Where the sensor nodes are: `socketcan:IFACE` or `slcan:PATH[@BAUD]`.
@@ -58,9 +58,10 @@ pub struct IdentifyArgs {
     /// How long to measure the naive thread::sleep loop before a realtime run, s.
     #[arg(long, default_value_t = 2.0, value_name = "S")]
     pub naive_baseline_s: f64,
-    /// Missing samples in a row held per node before the run stops.
-    #[arg(long, default_value_t = 1, value_name = "N")]
-    pub max_consecutive_misses: u32,
+    /// Missing samples in a row held per node before the run stops [default: 5 in realtime
+    /// pace, 1 in free pace; why: README, "Missed samples"].
+    #[arg(long, value_name = "N")]
+    pub max_consecutive_misses: Option<u32>,
     /// Half-width of the travel window around the start the plan keeps to (mm); the run stops
     /// 1 mm beyond it.
     #[arg(long, default_value_t = 1.5, value_name = "MM")]

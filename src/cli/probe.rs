@@ -40,8 +40,8 @@ pub struct ProbeArgs {
     /// The RS-232 baud set on the box: the same as `--link rs232:BAUD`.
     #[arg(long, conflicts_with = "link", value_name = "BAUD")]
     pub baud: Option<u32>,
-    /// The link: `usb` for the C-867.160's USB port, or `rs232:BAUD` [default: rs232:115200,
-    /// the box's factory RS-232 setting].
+    /// The link: `usb` for the C-867.160's USB port, or `rs232:BAUD` [default: from the port:
+    /// usb for PI's USB device (1a72:*) and a pty (pum-mock emulates usb), else rs232:115200].
     #[arg(long, value_name = "usb|rs232:BAUD")]
     pub link: Option<SerialLink>,
     /// Where the sensor nodes are: `socketcan:IFACE` or `slcan:PATH[@BAUD]`.
@@ -170,11 +170,7 @@ pub struct ProbeReport {
 
 /// Runs `probe`.
 pub fn run(args: ProbeArgs) -> CliResult {
-    let link = match (args.link, args.baud) {
-        (Some(link), _) => link,
-        (None, Some(baud)) => SerialLink::Rs232 { baud },
-        (None, None) => SerialLink::DEFAULT,
-    };
+    let link = super::track::link_of(args.link, args.baud, &args.port);
     let profile = match &args.sensors {
         Some(path) => Some(SensorProfile::from_path(path)?),
         None => None,
@@ -204,11 +200,20 @@ pub fn probe(args: &ProbeArgs, link: SerialLink, profile: Option<&SensorProfile>
             let hint = match e {
                 crate::gcs::DriverError::Timeout { .. }
                 | crate::gcs::DriverError::Garbled { .. }
-                | crate::gcs::DriverError::Closed { .. } => format!(
-                    ". Check --port {} (the cable, the box's power), the baud ({link}; it must \
-                     match the box) or --link usb",
-                    args.port.display()
-                ),
+                | crate::gcs::DriverError::Closed { .. } => {
+                    let link_hint = match link {
+                        SerialLink::Usb => {
+                            "the link (usb; a box on RS-232 needs --link rs232:BAUD)".to_owned()
+                        }
+                        SerialLink::Rs232 { .. } => {
+                            format!("the baud ({link}; it must match the box) or --link usb")
+                        }
+                    };
+                    format!(
+                        ". Check --port {} (the cable, the box's power), {link_hint}",
+                        args.port.display()
+                    )
+                }
                 _ => String::new(),
             };
             problems.push(format!("the box does not answer: {e}{hint}"));

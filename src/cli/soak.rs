@@ -84,8 +84,7 @@ pub struct SoakArgs {
     pub rss_interval_s: f64,
     /// Missing samples in a row held per node before the run stops (why 5: README.md, `soak`).
     //
-    // 5, as `demo --realtime`: a shared 2-core VM misses the 0.8 ms sample deadline in short
-    // bursts. Not more: the law runs blind on a held value, and a 20 s trial with 100 ran the
+    // 5, as every realtime run (runtime::REALTIME_MISSES_HELD). Not more: the law runs blind on a held value, and a 20 s trial with 100 ran the
     // slider into the hard stop after a 50 ms stall of the machine (3 held samples already kick
     // ITSMAIBC to 10 V).
     #[arg(long, default_value_t = 5, value_name = "N")]
@@ -496,7 +495,7 @@ pub fn run(args: SoakArgs) -> CliResult {
                 duration_s: args.duration - motion_s,
             }),
             safety: SafetyConfig {
-                max_consecutive_misses: args.max_consecutive_misses,
+                max_consecutive_misses: Some(args.max_consecutive_misses),
                 ..SafetyConfig::default()
             },
             naive_baseline: Duration::from_secs(if index == 0 { 2 } else { 0 }),

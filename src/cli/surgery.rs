@@ -63,8 +63,8 @@ pub struct SurgeryArgs {
     /// Live run: the RS-232 baud set on the box: the same as `--link rs232:BAUD`.
     #[arg(long, value_name = "BAUD", conflicts_with = "link")]
     pub baud: Option<u32>,
-    /// Live run: the serial link, `usb` or `rs232:BAUD` [default: rs232:115200, the box's
-    /// factory RS-232 setting].
+    /// Live run: the serial link, `usb` or `rs232:BAUD` [default: from the port: usb for PI's
+    /// USB device (1a72:*) and a pty (pum-mock emulates usb), else rs232:115200].
     #[arg(long, value_name = "usb|rs232:BAUD")]
     pub link: Option<crate::gcs::SerialLink>,
     /// Live run: the CAN input, `socketcan:can0` or `slcan:/dev/ttyACM0`.
@@ -103,9 +103,10 @@ pub struct SurgeryArgs {
     /// Live run: how long to measure the naive thread::sleep loop before a realtime run, s.
     #[arg(long, default_value_t = 2.0, value_name = "S")]
     pub naive_baseline_s: f64,
-    /// Live run: missing samples in a row held per node before the run stops.
-    #[arg(long, default_value_t = 1, value_name = "N")]
-    pub max_consecutive_misses: u32,
+    /// Live run: missing samples in a row held per node before the run stops [default: 5
+    /// in realtime pace, 1 in free pace; why: README, "Missed samples"].
+    #[arg(long, value_name = "N")]
+    pub max_consecutive_misses: Option<u32>,
     /// A plant file (`identify` writes one): the laws' model instead of (47); with --simulate
     /// also the simulated plant instead of the mock's m663.
     #[arg(long, value_name = "FILE")]

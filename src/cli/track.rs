@@ -32,8 +32,8 @@ pub struct LinkArgs {
     /// The RS-232 baud set on the box: the same as `--link rs232:BAUD`.
     #[arg(long, conflicts_with = "link", value_name = "BAUD")]
     pub baud: Option<u32>,
-    /// The link: `usb` for the C-867.160's USB port, or `rs232:BAUD` [default: rs232:115200,
-    /// the box's factory RS-232 setting].
+    /// The link: `usb` for the C-867.160's USB port, or `rs232:BAUD` [default: from the port:
+    /// usb for PI's USB device (1a72:*) and a pty (pum-mock emulates usb), else rs232:115200].
     #[arg(long, value_name = "usb|rs232:BAUD")]
     pub link: Option<SerialLink>,
     /// Where the sensor nodes are: `socketcan:IFACE` or `slcan:PATH[@BAUD]`.
@@ -77,9 +77,10 @@ pub struct LinkArgs {
     /// How long to measure the naive thread::sleep loop before a realtime run, s.
     #[arg(long, default_value_t = 2.0, value_name = "S")]
     pub naive_baseline_s: f64,
-    /// Missing samples in a row held per node before the run stops.
-    #[arg(long, default_value_t = 1, value_name = "N")]
-    pub max_consecutive_misses: u32,
+    /// Missing samples in a row held per node before the run stops [default: 5 in realtime
+    /// pace, 1 in free pace; why: README, "Missed samples"].
+    #[arg(long, value_name = "N")]
+    pub max_consecutive_misses: Option<u32>,
     /// A plant file (`identify` writes one, or a mock profile): the laws' model instead of the
     /// paper's (47), x'' + 248.4 x' + 202 x = 4940 u.
     #[arg(long, value_name = "FILE")]
@@ -90,14 +91,24 @@ pub struct LinkArgs {
     pub no_preflight: bool,
 }
 
-impl LinkArgs {
-    /// The link from `--link` / `--baud`.
-    pub fn serial_link(&self) -> SerialLink {
-        match (self.link, self.baud) {
-            (Some(link), _) => link,
-            (None, Some(baud)) => SerialLink::Rs232 { baud },
-            (None, None) => SerialLink::DEFAULT,
+/// The link from `--link` / `--baud`, else detected from `port` (and said on stderr).
+pub fn link_of(link: Option<SerialLink>, baud: Option<u32>, port: &std::path::Path) -> SerialLink {
+    match (link, baud) {
+        (Some(link), _) => link,
+        (None, Some(baud)) => SerialLink::Rs232 { baud },
+        (None, None) => {
+            let detected = crate::gcs::link_detect::detect(port);
+            eprintln!("link: {detected}");
+            detected.link
         }
+    }
+}
+
+impl LinkArgs {
+    /// The link from `--link` / `--baud`, else detected from the port (gcs/link_detect.rs;
+    /// one line on stderr says what was found).
+    pub fn serial_link(&self) -> SerialLink {
+        link_of(self.link, self.baud, &self.port)
     }
 
     /// The run spec for `motion` (reads and validates the plant file).

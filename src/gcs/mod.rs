@@ -18,6 +18,7 @@ mod box_info;
 mod c867;
 mod error;
 pub mod link_budget;
+pub mod link_detect;
 mod run_link;
 mod serial_link;
 pub mod transcript;

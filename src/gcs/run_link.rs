@@ -1,11 +1,18 @@
 //! The serial side of the run phase (DESIGN.md "Threads"): a writer thread and a reader thread
 //! on the box's line, fed and read by the cycle thread through bounded channels.
 //!
-//! - The cycle thread hands drive values to the **writer** with [`DriveHandle::drive`], a
-//!   `try_send` that never blocks: a full queue is refused and counted (it means the link cannot
-//!   carry the rate). The writer encodes each `SMO` into a fixed buffer and writes it at once —
-//!   no answer is awaited, nothing is allocated — stamps the write's completion and reports it
-//!   ([`LinkEvent::DriveWritten`], with the queue depth it saw behind it).
+//! - The cycle thread hands drive values over with [`DriveHandle::drive`], which never waits.
+//!   **Write-through** (the default, [`RunLinkConfig::write_through`]): when nothing is queued,
+//!   the line is free (a `try_lock`) and the kernel says it takes bytes now (`poll` with a zero
+//!   timeout), the calling thread encodes the `SMO` and writes it itself — a syscall of a few µs
+//!   instead of waking the writer thread (19 µs at p50, 44 µs at p99 on the 2-core VM, measured
+//!   in a 300 s soak). Otherwise the value goes to the **writer** thread's queue, a `try_send`: a
+//!   full queue is refused and counted (it means the link cannot carry the rate). Either way the
+//!   `SMO` is encoded into a fixed buffer and written at once — no answer is awaited, nothing is
+//!   allocated — and the write's completion is stamped and reported ([`LinkEvent::DriveWritten`],
+//!   with the queue depth behind it). The two writers share the line behind one mutex, which also
+//!   keeps the order: a queued value older than one already written is dropped as superseded
+//!   (`drives_superseded`), never written after it.
 //! - `ERR?` is polled at a low rate ([`RunLinkConfig::error_poll_interval`], 100 ms by default:
 //!   5 bytes per poll, 0.05 B per 1 kHz cycle; see [`LinkBudget`](super::LinkBudget)). A due
 //!   poll is written right after a drive write, so it never delays the next one.
@@ -21,8 +28,9 @@
 
 use std::collections::VecDeque;
 use std::io::{self, Read, Write};
-use std::sync::Arc;
+use std::os::fd::AsRawFd;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
@@ -59,6 +67,9 @@ pub struct RunLinkConfig {
     pub read_tick: Duration,
     /// Where both threads send the transcript; `None` keeps the driver's.
     pub transcript: Option<Sender<SerialLogEntry>>,
+    /// The caller of [`DriveHandle::drive`] writes the `SMO` itself when the line is free
+    /// (module doc); `false` sends every value through the writer thread.
+    pub write_through: bool,
 }
 
 impl Default for RunLinkConfig {
@@ -71,6 +82,7 @@ impl Default for RunLinkConfig {
             write_timeout: Duration::from_millis(100),
             read_tick: Duration::from_millis(10),
             transcript: None,
+            write_through: true,
         }
     }
 }
@@ -152,6 +164,10 @@ pub struct RunLinkStats {
     pub drives_refused_queue_full: u64,
     /// Drive values written.
     pub drives_written: u64,
+    /// Of those, written by the calling (cycle) thread itself (write-through).
+    pub drives_written_through: u64,
+    /// Queued values dropped because a newer cycle's value had been written already.
+    pub drives_superseded: u64,
     /// Drive values discarded after an emergency stop.
     pub drives_discarded_after_stop: u64,
     /// The deepest queue the writer saw behind a value.
@@ -187,6 +203,8 @@ struct Counters {
     drives_queued: AtomicU64,
     drives_refused_queue_full: AtomicU64,
     drives_written: AtomicU64,
+    drives_written_through: AtomicU64,
+    drives_superseded: AtomicU64,
     drives_discarded_after_stop: AtomicU64,
     max_queue_depth: AtomicU64,
     polls_written: AtomicU64,
@@ -210,6 +228,8 @@ impl Counters {
             drives_queued: g(&self.drives_queued),
             drives_refused_queue_full: g(&self.drives_refused_queue_full),
             drives_written: g(&self.drives_written),
+            drives_written_through: g(&self.drives_written_through),
+            drives_superseded: g(&self.drives_superseded),
             drives_discarded_after_stop: g(&self.drives_discarded_after_stop),
             max_queue_depth: g(&self.max_queue_depth),
             polls_written: g(&self.polls_written),
@@ -249,12 +269,40 @@ pub struct DriveHandle {
     counters: Arc<Counters>,
     max_output: i32,
     capacity: usize,
+    /// The line, for write-through (`None`: every value goes through the writer thread).
+    line: Option<Arc<Mutex<Line>>>,
 }
 
 impl DriveHandle {
-    /// Queues `SMO axis smo` for cycle `cycle` (`try_send`; a full queue is counted).
+    /// Hands `SMO axis smo` for cycle `cycle` over: written by this thread when the line is
+    /// free (write-through), else queued for the writer (`try_send`; a full queue is counted).
     pub fn drive(&self, cycle: u64, smo: i32) -> Result<(), DriveRefused> {
-        self.send(DriveCommand::Drive { cycle, smo })
+        match self.write_through(cycle, smo) {
+            Some(result) => result,
+            None => self.send(DriveCommand::Drive { cycle, smo }),
+        }
+    }
+
+    /// The write-through: `None` when the value must go through the queue instead (something
+    /// is queued — it must go out first —, the writer holds the line, or the kernel would not
+    /// take the bytes at once).
+    fn write_through(&self, cycle: u64, smo: i32) -> Option<Result<(), DriveRefused>> {
+        let line = self.line.as_ref()?;
+        if !self.commands.is_empty() || !self.urgent.is_empty() {
+            return None;
+        }
+        let mut line = line.try_lock().ok()?;
+        if line.closed {
+            return Some(Err(DriveRefused::WriterGone));
+        }
+        if !line.takes_bytes_now() {
+            return None;
+        }
+        add(&self.counters.drives_queued, 1);
+        if line.write_drive(cycle, smo, 0) {
+            add(&self.counters.drives_written_through, 1);
+        }
+        Some(Ok(()))
     }
 
     /// Queues the drive value for `volts` (±10 V full scale, clamped to parameter 0x9, NaN →
@@ -364,17 +412,25 @@ impl C867 {
         let counters = Arc::new(Counters::default());
         let stop = Arc::new(AtomicBool::new(false));
 
-        let writer = Writer {
+        let mut writer_tty = writer_tty;
+        let _ = writer_tty.set_timeout(config.write_timeout);
+        let line = Arc::new(Mutex::new(Line {
             tty: writer_tty,
             axis: self.axis,
-            commands: commands_rx,
-            urgent: urgent_rx,
+            stopped: false,
+            closed: false,
+            last_drive_cycle: None,
             events: events_tx.clone(),
             polls: polls_tx,
             counters: Arc::clone(&counters),
             log: transcript.clone(),
+        }));
+        let writer = Writer {
+            line: Arc::clone(&line),
+            commands: commands_rx,
+            urgent: urgent_rx,
+            counters: Arc::clone(&counters),
             poll_interval: config.error_poll_interval,
-            write_timeout: config.write_timeout,
         };
         let reader = Reader {
             tty: reader_tty,
@@ -402,6 +458,7 @@ impl C867 {
                 counters,
                 max_output,
                 capacity: config.queue_capacity.max(1),
+                line: config.write_through.then_some(line),
             },
             events: events_rx,
             stop,
@@ -501,17 +558,36 @@ impl Drop for RunLink {
     }
 }
 
-struct Writer {
+/// The box's line as both writers use it (the writer thread, and the cycle thread's
+/// write-through), with what every write must respect.
+struct Line {
     tty: TTYPort,
     axis: Axis,
-    commands: Receiver<DriveCommand>,
-    urgent: Receiver<Urgent>,
+    /// After `#24`: drive values are discarded until a resume.
+    stopped: bool,
+    /// The line is gone: nothing more is written.
+    closed: bool,
+    /// The newest cycle whose value was written: an older one still queued is stale.
+    last_drive_cycle: Option<u64>,
     events: Sender<LinkEvent>,
     polls: Sender<Instant>,
     counters: Arc<Counters>,
     log: Option<Sender<SerialLogEntry>>,
-    poll_interval: Option<Duration>,
-    write_timeout: Duration,
+}
+
+impl std::fmt::Debug for Line {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Line")
+            .field("stopped", &self.stopped)
+            .field("closed", &self.closed)
+            .field("last_drive_cycle", &self.last_drive_cycle)
+            .finish_non_exhaustive()
+    }
+}
+
+/// Locks the line; a panic in the other writer leaves it usable (its state is plain flags).
+fn lock(line: &Mutex<Line>) -> MutexGuard<'_, Line> {
+    line.lock().unwrap_or_else(PoisonError::into_inner)
 }
 
 /// The writer ends on Shutdown, on a closed line, or when every sender is gone.
@@ -520,71 +596,24 @@ enum Flow {
     End,
 }
 
-impl Writer {
-    fn run(mut self) {
-        let _ = self.tty.set_timeout(self.write_timeout);
-        let mut smo_buf = [0u8; SMO_LINE_CAPACITY];
-        let mut stopped = false;
-        let mut last_poll = Instant::now();
-        // With no periodic poll, wake up now and then anyway (to notice nothing; cheap).
-        let idle = Duration::from_millis(100);
-        loop {
-            let wait = match self.poll_interval {
-                Some(every) => every.saturating_sub(last_poll.elapsed()),
-                None => idle,
-            };
-            let flow = select_biased! {
-                recv(self.urgent) -> message => match message {
-                    Ok(Urgent::EmergencyStop) => {
-                        stopped = true;
-                        self.write_emergency_stop()
-                    }
-                    Ok(Urgent::Resume) => {
-                        stopped = false;
-                        Flow::Continue
-                    }
-                    Ok(Urgent::Shutdown) | Err(_) => Flow::End,
-                },
-                recv(self.commands) -> message => match message {
-                    Ok(DriveCommand::Drive { cycle, smo }) if !stopped => {
-                        let depth = self.commands.len();
-                        self.counters
-                            .max_queue_depth
-                            .fetch_max(depth as u64, Ordering::Relaxed);
-                        let line = encode_smo(self.axis, smo, &mut smo_buf);
-                        self.write_drive(line, cycle, smo, depth)
-                    }
-                    Ok(DriveCommand::Drive { .. }) => {
-                        add(&self.counters.drives_discarded_after_stop, 1);
-                        Flow::Continue
-                    }
-                    Ok(DriveCommand::PollError) => {
-                        last_poll = Instant::now();
-                        self.write_poll()
-                    }
-                    Ok(DriveCommand::EmergencyStop) => {
-                        stopped = true;
-                        self.write_emergency_stop()
-                    }
-                    Err(_) => Flow::End,
-                },
-                default(wait) => Flow::Continue,
-            };
-            if let Flow::End = flow {
-                return;
-            }
-            if let Some(every) = self.poll_interval
-                && last_poll.elapsed() >= every
-            {
-                last_poll = Instant::now();
-                if let Flow::End = self.write_poll() {
-                    return;
-                }
-            }
-        }
+impl Line {
+    /// The kernel takes bytes at once (`poll` for POLLOUT with a zero timeout): the tty layer
+    /// sets it while less than 256 bytes wait, so a 13-byte `SMO` does not block.
+    fn takes_bytes_now(&self) -> bool {
+        let mut fd = libc::pollfd {
+            fd: self.tty.as_raw_fd(),
+            events: libc::POLLOUT,
+            revents: 0,
+        };
+        // SAFETY: one valid pollfd, count 1, no timeout.
+        let n = unsafe { libc::poll(&mut fd, 1, 0) };
+        n == 1 && fd.revents & libc::POLLOUT != 0
     }
 
     fn write(&mut self, bytes: &[u8], command: &'static str) -> Result<Instant, Flow> {
+        if self.closed {
+            return Err(Flow::End);
+        }
         match self.tty.write_all(bytes) {
             Ok(()) => {
                 let at = Instant::now();
@@ -601,6 +630,7 @@ impl Writer {
                 let at = Instant::now();
                 add(&self.counters.write_failures, 1);
                 if is_closed(&e) {
+                    self.closed = true;
                     self.event(LinkEvent::Closed {
                         side: LinkSide::Writer,
                         detail: Snippet::from(e.to_string().as_str()),
@@ -619,9 +649,22 @@ impl Writer {
         }
     }
 
-    fn write_drive(&mut self, line: &[u8], cycle: u64, smo: i32, queue_depth: usize) -> Flow {
+    /// Writes cycle `cycle`'s value unless the run is stopped or a newer value went out
+    /// already; true when it was written.
+    fn write_drive(&mut self, cycle: u64, smo: i32, queue_depth: usize) -> bool {
+        if self.stopped {
+            add(&self.counters.drives_discarded_after_stop, 1);
+            return false;
+        }
+        if self.last_drive_cycle.is_some_and(|newest| newest > cycle) {
+            add(&self.counters.drives_superseded, 1);
+            return false;
+        }
+        let mut buf = [0u8; SMO_LINE_CAPACITY];
+        let line = encode_smo(self.axis, smo, &mut buf);
         match self.write(line, "SMO") {
             Ok(at) => {
+                self.last_drive_cycle = Some(cycle);
                 add(&self.counters.drives_written, 1);
                 self.event(LinkEvent::DriveWritten {
                     cycle,
@@ -629,9 +672,9 @@ impl Writer {
                     at,
                     queue_depth,
                 });
-                Flow::Continue
+                true
             }
-            Err(flow) => flow,
+            Err(_) => false,
         }
     }
 
@@ -648,6 +691,7 @@ impl Writer {
     }
 
     fn write_emergency_stop(&mut self) -> Flow {
+        self.stopped = true;
         match self.write(&[SingleByte::StopAll.byte()], "#24") {
             Ok(at) => {
                 add(&self.counters.emergency_stops_written, 1);
@@ -661,6 +705,67 @@ impl Writer {
     fn event(&self, event: LinkEvent) {
         if self.events.try_send(event).is_err() {
             add(&self.counters.events_dropped, 1);
+        }
+    }
+}
+
+struct Writer {
+    line: Arc<Mutex<Line>>,
+    commands: Receiver<DriveCommand>,
+    urgent: Receiver<Urgent>,
+    counters: Arc<Counters>,
+    poll_interval: Option<Duration>,
+}
+
+impl Writer {
+    fn run(self) {
+        let mut last_poll = Instant::now();
+        // With no periodic poll, wake up now and then anyway (to notice nothing; cheap).
+        let idle = Duration::from_millis(100);
+        loop {
+            let wait = match self.poll_interval {
+                Some(every) => every.saturating_sub(last_poll.elapsed()),
+                None => idle,
+            };
+            let flow = select_biased! {
+                recv(self.urgent) -> message => match message {
+                    Ok(Urgent::EmergencyStop) => lock(&self.line).write_emergency_stop(),
+                    Ok(Urgent::Resume) => {
+                        lock(&self.line).stopped = false;
+                        Flow::Continue
+                    }
+                    Ok(Urgent::Shutdown) | Err(_) => Flow::End,
+                },
+                recv(self.commands) -> message => match message {
+                    Ok(DriveCommand::Drive { cycle, smo }) => {
+                        let depth = self.commands.len();
+                        self.counters
+                            .max_queue_depth
+                            .fetch_max(depth as u64, Ordering::Relaxed);
+                        let mut line = lock(&self.line);
+                        line.write_drive(cycle, smo, depth);
+                        if line.closed { Flow::End } else { Flow::Continue }
+                    }
+                    Ok(DriveCommand::PollError) => {
+                        last_poll = Instant::now();
+                        lock(&self.line).write_poll()
+                    }
+                    Ok(DriveCommand::EmergencyStop) => lock(&self.line).write_emergency_stop(),
+                    Err(_) => Flow::End,
+                },
+                default(wait) => Flow::Continue,
+            };
+            if let Flow::End = flow {
+                return;
+            }
+            if let Some(every) = self.poll_interval
+                && last_poll.elapsed() >= every
+            {
+                last_poll = Instant::now();
+                if let Flow::End = lock(&self.line).write_poll() {
+                    return;
+                }
+            }
         }
     }
 }
@@ -790,5 +895,79 @@ impl Reader {
         if self.events.try_send(event).is_err() {
             add(&self.counters.events_dropped, 1);
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn line_on_a_pty() -> (Line, TTYPort, Receiver<LinkEvent>) {
+        let (host, peer) = TTYPort::pair().expect("pty");
+        let (events, events_rx) = bounded(64);
+        let (polls, _) = bounded(4);
+        let line = Line {
+            tty: host,
+            axis: Axis::ONE,
+            stopped: false,
+            closed: false,
+            last_drive_cycle: None,
+            events,
+            polls,
+            counters: Arc::new(Counters::default()),
+            log: None,
+        };
+        (line, peer, events_rx)
+    }
+
+    fn read_all(peer: &mut TTYPort) -> String {
+        let _ = peer.set_timeout(Duration::from_millis(50));
+        let mut got = Vec::new();
+        let mut buf = [0u8; 256];
+        while let Ok(n) = peer.read(&mut buf) {
+            if n == 0 {
+                break;
+            }
+            got.extend_from_slice(&buf[..n]);
+        }
+        String::from_utf8_lossy(&got).into_owned()
+    }
+
+    #[test]
+    fn a_value_older_than_the_last_written_is_dropped_not_written_after_it() {
+        let (mut line, mut peer, events) = line_on_a_pty();
+        assert!(line.takes_bytes_now(), "an empty pty takes bytes");
+        assert!(line.write_drive(5, 100, 0));
+        // The writer thread's stale value of cycle 4 after the cycle thread wrote cycle 5.
+        assert!(!line.write_drive(4, 200, 1));
+        // The same cycle again (a zero after a stop) and a newer one go out.
+        assert!(line.write_drive(5, 0, 0));
+        assert!(line.write_drive(6, 300, 0));
+        assert_eq!(read_all(&mut peer), "SMO 1 100\nSMO 1 0\nSMO 1 300\n");
+        let c = line.counters.snapshot();
+        assert_eq!((c.drives_written, c.drives_superseded), (3, 1));
+        let cycles: Vec<u64> = events
+            .try_iter()
+            .filter_map(|e| match e {
+                LinkEvent::DriveWritten { cycle, .. } => Some(cycle),
+                _ => None,
+            })
+            .collect();
+        assert_eq!(cycles, [5, 5, 6]);
+    }
+
+    #[test]
+    fn after_an_emergency_stop_no_writer_drives_until_a_resume() {
+        let (mut line, mut peer, _events) = line_on_a_pty();
+        assert!(matches!(line.write_emergency_stop(), Flow::Continue));
+        assert!(!line.write_drive(1, 500, 0));
+        line.stopped = false;
+        assert!(line.write_drive(2, -500, 0));
+        assert_eq!(read_all(&mut peer), "\u{18}SMO 1 -500\n");
+        let c = line.counters.snapshot();
+        assert_eq!(
+            (c.drives_discarded_after_stop, c.emergency_stops_written),
+            (1, 1)
+        );
     }
 }

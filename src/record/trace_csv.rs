@@ -111,13 +111,15 @@ pub const COLUMNS: [Column; 18] = [
     col(
         "drive_queued_us",
         "µs",
-        "Just before the SMO value was handed to the serial writer thread, µs since cycle 0. \
-         Empty when the writer's queue refused it (full, or the writer gone).",
+        "Just before the SMO value was handed to the serial link, µs since cycle 0 (the \
+         cycle thread writes it itself when the line is free, else the writer thread's queue \
+         takes it). Empty when the queue refused it (full, or the writer gone).",
     ),
     col(
         "drive_written_us",
         "µs",
-        "The writer thread's `write` of the `SMO` line returned, µs since cycle 0 \
+        "The `write` of the `SMO` line returned (in the cycle thread or the writer thread), \
+         µs since cycle 0 \
          (≥ drive_queued_us). Empty when the write was not reported by the time the row \
          was recorded (one cycle later): the value was refused, the line was stuck or \
          closed, or the write came later than the next cycle.",

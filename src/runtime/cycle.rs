@@ -485,7 +485,8 @@ impl MotionRun {
         let out = self.reference_and_law(k, &view);
         self.stuck_encoder.drove(out.u_volts);
 
-        // 6. The output, at once: `SMO 1 v` is written by the writer thread; no answer awaited.
+        // 6. The output, at once: `SMO 1 v` is written by this thread when the line is free
+        //    (write-through, gcs/run_link.rs), else by the writer thread; no answer awaited.
         let mut writer_gone = false;
         // Stamped before the hand-over: once handed over, the writer thread may write (and
         // stamp its write) before this thread runs again — a stamp taken after `drive`

@@ -47,7 +47,10 @@ pub use pace::{Pace, PaceMismatch, PaceRequest};
 pub use run_result::{
     CompensationReport, EndPosition, OpenLoopRun, RunResult, ShutdownReport, StopRecord, SurgeryRun,
 };
-pub use run_spec::{MotionKind, MotionSpec, OpenLoopSpec, RunSpec, SafetyConfig, TrackSpec, Wave};
+pub use run_spec::{
+    FREE_PACE_MISSES_HELD, MotionKind, MotionSpec, OpenLoopSpec, REALTIME_MISSES_HELD, RunSpec,
+    SafetyConfig, TrackSpec, Wave,
+};
 pub use session::run;
 pub use stop_reason::StopReason;
 pub use timing_figures::RunTiming;

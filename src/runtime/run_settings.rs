@@ -198,7 +198,7 @@ impl RunSettings {
             start_position_mm: context.start_position_mm,
             planned_cycles: context.planned_cycles,
             safety: SafetySettings {
-                max_consecutive_misses: spec.safety.max_consecutive_misses,
+                max_consecutive_misses: spec.safety.misses_held(context.pace),
                 window_margin_mm: spec.safety.window_margin_mm,
                 window_mm: [context.window_mm.0, context.window_mm.1],
             },

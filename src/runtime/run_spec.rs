@@ -156,20 +156,47 @@ pub enum MotionKind {
     OpenLoop,
 }
 
+/// Missing samples in a row a realtime run holds per node before it stops, unless told.
+///
+/// A sample misses its cycle when it comes later than 80 % of the period after the SYNC
+/// ([`RunSpec::SAMPLE_DEADLINE_FRACTION`]). On a stock kernel that is the sensor side's (or the
+/// mock's) wake-up latency: on the 2-core development VM, 60 s soaks measured 62–120 late
+/// samples, in runs of up to 3 (both nodes at once: a 2–3 ms stall of the host, beside
+/// cyclictest's own maximum of 0.6–2.5 ms per minute there). Holding one sample stopped one
+/// 60 s `track` in three. Five at 1 kHz is 5 ms on the last position: at the 12.6 mm/s of a
+/// 2 mm, 1 Hz sine that is 63 µm of travel the law does not see; every real sample is still
+/// checked against the position window and the force limits.
+pub const REALTIME_MISSES_HELD: u32 = 5;
+
+/// The same in free pace: a lockstep mock waits for the SYNC, so a missing sample is a
+/// silent node (400 ms without it), never latency.
+pub const FREE_PACE_MISSES_HELD: u32 = 1;
+
 /// Safety settings of the cycle.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SafetyConfig {
-    /// Missing samples in a row held per node before the run stops (DESIGN.md: once).
-    pub max_consecutive_misses: u32,
+    /// Missing samples in a row held per node before the run stops; `None`: by the pace
+    /// ([`REALTIME_MISSES_HELD`], [`FREE_PACE_MISSES_HELD`]).
+    pub max_consecutive_misses: Option<u32>,
     /// The run's position window extends the reference's extent by this on both sides (mm):
     /// the offline simulation's divergence limit (`sim::DEFAULT_DIVERGENCE_MM`).
     pub window_margin_mm: f64,
 }
 
+impl SafetyConfig {
+    /// Missing samples in a row held at `pace`.
+    pub fn misses_held(&self, pace: Pace) -> u32 {
+        self.max_consecutive_misses.unwrap_or(match pace {
+            Pace::Realtime => REALTIME_MISSES_HELD,
+            Pace::Free => FREE_PACE_MISSES_HELD,
+        })
+    }
+}
+
 impl Default for SafetyConfig {
     fn default() -> Self {
         SafetyConfig {
-            max_consecutive_misses: 1,
+            max_consecutive_misses: None,
             window_margin_mm: crate::sim::DEFAULT_DIVERGENCE_MM,
         }
     }

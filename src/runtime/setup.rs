@@ -782,7 +782,7 @@ pub fn prepare_motion(
     let node_ids = input.node_ids();
     let syncs_at_start = input.master.syncs_sent();
     let guard = SampleGuard::new(
-        spec.safety.max_consecutive_misses,
+        spec.safety.misses_held(pace),
         start_position_mm,
         start_force_n,
         window_mm.0,
