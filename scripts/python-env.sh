@@ -7,6 +7,8 @@
 #                               (tests/canopen_python.rs)
 #   mcap                        Foxglove's MCAP reader on the run folders' run.mcap
 #                               (tests/demo_quick.rs, scripts/check_run_mcap.py)
+#   jsonschema                  the reference JSON Schema validator on report.json and soak.json
+#                               against docs/schema/ (tests/report_schema.rs, tests/demo_quick.rs)
 # Made once (a few seconds); quick when it is there. Prints the interpreter's path.
 #
 # Usage: scripts/python-env.sh [DIR]    DIR defaults to target/tmp/python-env, where the tests
@@ -15,8 +17,9 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 dir="${1:-target/tmp/python-env}"
 mkdir -p "$(dirname "$dir")"
-requirements=(PIPython==2.11.0.6 pyserial==3.5 pyusb==1.3.1 canopen==2.4.1 python-can==4.6.1 mcap==1.6.0)
-modules='import pipython, serial, canopen, can, mcap'
+requirements=(PIPython==2.11.0.6 pyserial==3.5 pyusb==1.3.1 canopen==2.4.1 python-can==4.6.1 mcap==1.6.0
+  jsonschema==4.23.0)
+modules='import pipython, serial, canopen, can, mcap, jsonschema'
 # The requirements are part of the venv's name tag: a changed pin rebuilds it.
 tag="$dir/ready-$(printf '%s\n' "${requirements[@]}" | sha256sum | cut -c1-16)"
 # Tests run in parallel processes: one makes the venv, the others wait for it.

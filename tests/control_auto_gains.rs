@@ -7,8 +7,8 @@
 use pum_bridge::control::{
     ControllerConfig, DelaySamples, GainSet, LawKind, NominalPlant, SamplePeriod,
 };
+use pum_bridge::metrics::RunMetrics;
 use pum_bridge::reference::{Sine, Triangle};
-use pum_bridge::report::RunMetrics;
 use pum_bridge::sim::{Compensation, SimRun, simulate};
 use pum_device_mock::plant::PlantProfile;
 

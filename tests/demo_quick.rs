@@ -225,6 +225,15 @@ fn the_quick_demo_writes_the_run_folder_with_the_tables() {
 
     let top: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    // The demo's top report and an experiment's own follow their schemas (docs/schema/).
+    runtime_support::assert_follows_schema("demo-report.schema.json", &out.join("report.json"));
+    let experiment = top["runs"][0]["name"]
+        .as_str()
+        .expect("the first run's name");
+    runtime_support::assert_follows_schema(
+        "report.schema.json",
+        &out.join(experiment).join("report.json"),
+    );
     // The demo's record says where it came from, as each run's does.
     assert_eq!(top["provenance"]["tool"], "pum-bridge");
     assert!(top["provenance"]["command_line"].as_array().unwrap().len() > 1);

@@ -26,9 +26,12 @@ fn probe_exits_0_with_a_json_object_when_the_box_and_both_sensors_answer() {
     let can = SlcanPeer::start(Acks::Cr);
     let port = gcs.path.display().to_string();
     let spec = can.spec();
+    // RS-232 at the factory baud, said explicitly (a pty alone is taken as usb: probe_mock.rs).
     let out = probe(&[
         "--port",
         &port,
+        "--baud",
+        "115200",
         "--can",
         &spec,
         "--json",

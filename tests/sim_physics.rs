@@ -4,8 +4,8 @@
 //! chattering one moves it by volts), they are not tuned to the figures.
 
 use pum_bridge::control::{ControllerConfig, DelaySamples, GainSet, LawKind};
+use pum_bridge::metrics::RunMetrics;
 use pum_bridge::reference::Sine;
-use pum_bridge::report::RunMetrics;
 use pum_bridge::sim::{Compensation, SimResult, SimRun, simulate};
 
 /// The sine set of Table 2: 1, 5, 10 Hz at 2 mm. Two seconds covers the first-period window

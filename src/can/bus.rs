@@ -42,7 +42,7 @@ pub trait FrameSender: Send {
 }
 
 /// What the bus is and how it was opened.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, schemars::JsonSchema)]
 pub struct BusInfo {
     /// The spec it was opened from.
     pub spec: CanSpec,
@@ -99,7 +99,7 @@ impl BusCounters {
 }
 
 /// A snapshot of [`BusCounters`].
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, schemars::JsonSchema)]
 pub struct BusStats {
     /// Frames received.
     pub frames_received: u64,

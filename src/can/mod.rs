@@ -48,7 +48,7 @@ pub use error::CanError;
 pub use master::{CanMaster, SyncSent};
 pub use sample_pairing::{CycleSamples, NodeSampleCounts, SamplePairing};
 pub use sensor_event::{EncoderReading, ForceReading, SdoAnswer, SensorEvent};
-pub use sensor_input::SensorInput;
+pub use sensor_input::{Gathered, SampleWait, SensorInput};
 pub use sensor_profile::{
     NodeIds, PairingMode, SdoEntry, SdoValue, SensorNode, SensorProfile, StatusBits, role_name,
 };

@@ -29,7 +29,7 @@ use super::sensor_profile::PairingMode;
 use super::{EncoderReading, ForceReading, SensorEvent};
 
 /// Counts of one node.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, schemars::JsonSchema)]
 pub struct NodeSampleCounts {
     /// Samples that came in their cycle.
     pub on_time: u64,

@@ -23,7 +23,7 @@ use super::{CanError, CanMaster, SdoAnswer};
 pub const DEFAULT_SDO_TIMEOUT: Duration = Duration::from_millis(100);
 
 /// Figures of the transfers done.
-#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, schemars::JsonSchema)]
 pub struct SdoFigures {
     /// Transfers completed.
     pub transfers: u64,

@@ -1,15 +1,20 @@
 //! The whole sensor input in one call: open the bus, start the rx thread, configure the nodes
-//! of a sensor profile over SDO (`sensor_startup.rs`), start the nodes.
+//! of a sensor profile over SDO (`sensor_startup.rs`), start the nodes. Then, per SYNC, the one
+//! way every user of the bus (the cycle, the setup's first samples, `probe`) sends it and
+//! gathers its samples: [`SensorInput::sync`] and [`SampleWait`].
 
-use crossbeam_channel::Sender;
+use std::time::{Duration, Instant};
+
+use crossbeam_channel::{RecvTimeoutError, Sender};
 
 use super::bus::{BusInfo, BusStats, CanBus};
+use super::master::SyncSent;
 use super::profile_decoder::ProfileDecoder;
 use super::sensor_profile::{NodeIds, PairingMode, SensorProfile};
 use super::sensor_startup::{self, SensorSetup};
 use super::{
-    CanError, CanLogEntry, CanMaster, CanSpec, SamplePairing, SensorRx, SensorRxConfig,
-    SensorRxStats,
+    CanError, CanLogEntry, CanMaster, CanSpec, SamplePairing, SensorEvent, SensorRx,
+    SensorRxConfig, SensorRxStats,
 };
 use std::sync::Arc;
 
@@ -119,6 +124,15 @@ impl SensorInput {
         SamplePairing::with_mode(self.pairing)
     }
 
+    /// Sends the next SYNC and opens `pairing` on it: its samples are gathered with a
+    /// [`SampleWait`] until the caller closes the pairing.
+    #[inline]
+    pub fn sync(&mut self, pairing: &mut SamplePairing) -> Result<SyncSent, CanError> {
+        let sent = self.master.send_sync()?;
+        pairing.begin_at(sent.counter, sent.started);
+        Ok(sent)
+    }
+
     /// The transport's counters (frames, slcan bytes and replies).
     pub fn bus_stats(&self) -> BusStats {
         self.counters.snapshot()
@@ -140,5 +154,63 @@ impl SensorInput {
         let rx_stats = rx_stats?;
         closed?;
         Ok((rx_stats, counters.snapshot()))
+    }
+}
+
+/// What [`SampleWait::next`] gives back.
+#[derive(Debug)]
+pub enum Gathered {
+    /// An event of the rx thread; `taken`: it was a sample of the open SYNC, and the pairing
+    /// took it (a late sample or any other event is not taken).
+    Event {
+        /// The event.
+        event: SensorEvent,
+        /// The pairing took it.
+        taken: bool,
+    },
+    /// Both samples of the open SYNC are in.
+    Complete,
+    /// The wait ended with a sample missing.
+    TimedOut,
+    /// The rx thread is gone.
+    Disconnected,
+}
+
+/// How long one SYNC's samples are waited for: until `deadline`, and once one sample is in,
+/// at most `partner_wait` more for the other. Steps through the rx thread's events one at a
+/// time ([`next`](Self::next)), so the caller handles each event with its own state between
+/// two steps; nothing is allocated.
+#[derive(Debug, Clone, Copy)]
+pub struct SampleWait {
+    deadline: Instant,
+    partner_wait: Option<Duration>,
+}
+
+impl SampleWait {
+    /// Waits until `deadline`; after the first sample, at most `partner_wait` more.
+    pub fn new(deadline: Instant, partner_wait: Option<Duration>) -> SampleWait {
+        SampleWait {
+            deadline,
+            partner_wait,
+        }
+    }
+
+    /// The next event, offered to `pairing` first, or the end of the wait.
+    #[inline]
+    pub fn next(&mut self, input: &SensorInput, pairing: &mut SamplePairing) -> Gathered {
+        if pairing.is_complete() {
+            return Gathered::Complete;
+        }
+        match input.rx.events().recv_deadline(self.deadline) {
+            Ok(event) => {
+                let taken = pairing.offer(&event);
+                if taken && let Some(wait) = self.partner_wait {
+                    self.deadline = self.deadline.min(Instant::now() + wait);
+                }
+                Gathered::Event { event, taken }
+            }
+            Err(RecvTimeoutError::Timeout) => Gathered::TimedOut,
+            Err(RecvTimeoutError::Disconnected) => Gathered::Disconnected,
+        }
     }
 }

@@ -19,7 +19,7 @@ use pum_protocols::can::{Node, NodeId, ObjectAddress};
 use super::heartbeat::DEFAULT_HEARTBEAT_TIMEOUT;
 
 /// How samples are paired with the SYNC they answer.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum PairingMode {
     /// By the SYNC counter each sample echoes (the catalogue): a late sample is recognised as

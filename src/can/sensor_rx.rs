@@ -55,7 +55,7 @@ impl Default for SensorRxConfig {
 }
 
 /// Counters of the rx thread, as a snapshot.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, schemars::JsonSchema)]
 pub struct SensorRxStats {
     /// Frames received.
     pub frames: u64,

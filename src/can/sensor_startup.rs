@@ -21,7 +21,7 @@ use super::{CanError, CanMaster, SdoAnswer};
 const DEVICE_TYPE: ObjectAddress = ObjectAddress::new(0x1000, 0);
 
 /// What one node's start-up did.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, schemars::JsonSchema)]
 pub struct NodeStartup {
     /// `encoder node 1`.
     pub node: String,
@@ -36,7 +36,7 @@ pub struct NodeStartup {
 }
 
 /// How the sensors are read and what their start-up did: for the run's report.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, schemars::JsonSchema)]
 pub struct SensorSetup {
     /// The profile's name (the catalogue without `--sensors`).
     pub profile: String,

@@ -11,7 +11,7 @@ use super::CanError;
 const MAX_IFACE_LEN: usize = 15;
 
 /// Where the sensor nodes are.
-#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, schemars::JsonSchema)]
 #[serde(tag = "kind", rename_all = "lowercase")]
 pub enum CanSpec {
     /// A kernel CAN interface (`can0`, `vcan0`).

@@ -1,7 +1,7 @@
 //! `pum-bridge demo`: the main job, with no hardware and no setup. Starts the mock in-process
 //! on a pty and an slcan pty (lockstep by default; `--realtime` for the mock's realtime mode and
 //! realtime pace), connects the bridge to them exactly as to a box — by path, through the same
-//! code as `track` ([`crate::runtime::job::run_to_folder`]) — and runs:
+//! code as `track` ([`crate::job::run_to_folder`]) — and runs:
 //!
 //! - the paper's experiments: sine and triangle at 1, 5 and 10 Hz, 2 mm, all four controllers,
 //!   `stable` gains, 5 s each; every experiment on a fresh mock (a cold stage at rest at 9.0 mm,
@@ -24,20 +24,21 @@ use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use pum_device_mock::{MockConfig, Mode, Scenario};
-use serde_json::json;
 
 use super::CliResult;
 use crate::can::CanSpec;
 use crate::control::{Adaptation, DelaySamples, GainSet, LawKind};
 use crate::gcs::SerialLink;
+use crate::job::{JobOutcome, Output, run_to_folder};
 use crate::paper::full_stack::{self, StackDone};
 use crate::paper::{PaperOptions, RunSpec as PaperCell, Wave as PaperWave, published};
 use crate::record::RunFolder;
 use crate::report::markdown::surgery_section;
-use crate::report::run_report::{relative, report_json, write_json};
+use crate::report::run_report::{
+    DemoFigures, DemoReport, MockTruth, RunEntry, relative, write_json,
+};
 use crate::runtime::{
     MotionSpec, Pace, REALTIME_MISSES_HELD, RunSpec, SafetyConfig, TrackSpec, Wave, interrupt,
-    job::JobOutcome, job::Output, job::run_to_folder,
 };
 use crate::sim::{Compensation, SimResult, simulate};
 use crate::surgery::Procedure;
@@ -186,7 +187,7 @@ pub fn run(args: DemoArgs) -> CliResult {
      -> Result<JobOutcome, Box<dyn std::error::Error + Send + Sync>> {
         let mock = pum_device_mock::start(MockConfig {
             mode,
-            rt_priority: args.realtime.then_some(super::soak::MOCK_RT_PRIORITY),
+            rt_priority: args.realtime.then_some(crate::soak::MOCK_RT_PRIORITY),
             ..MockConfig::default()
         })?;
         let spec = RunSpec {
@@ -282,7 +283,7 @@ pub fn run(args: DemoArgs) -> CliResult {
         let mock = pum_device_mock::start(MockConfig {
             mode,
             scenario: Scenario::default_membrane(),
-            rt_priority: args.realtime.then_some(super::soak::MOCK_RT_PRIORITY),
+            rt_priority: args.realtime.then_some(crate::soak::MOCK_RT_PRIORITY),
             ..MockConfig::default()
         })?;
         let law = crate::control::LawKind::Itsmaibc;
@@ -383,25 +384,24 @@ pub fn run(args: DemoArgs) -> CliResult {
     md.push_str(&summary.tables_markdown);
     let mut entries = Vec::new();
     for d in &done {
-        let mut entry = d.outcome.entry.clone();
-        entry["name"] = json!(d.cell.stem());
-        entries.push(entry);
+        entries.push(d.outcome.entry.clone().named(&d.cell.stem()));
     }
     for d in &extra_done {
-        let mut entry = d.outcome.entry.clone();
-        entry["name"] = json!(d.run.stem);
-        entries.push(entry);
+        entries.push(d.outcome.entry.clone().named(&d.run.stem));
     }
     let mut surgery_report = None;
     if let Some((outcome, truth, _)) = &surgery {
-        let mut entry = outcome.entry.clone();
-        entry["name"] = json!("surgery_vta");
+        let mut entry = outcome.entry.clone().named("surgery_vta");
         // The mock's ground truth: when the true force crossed the trigger threshold.
         let crossing = truth
             .iter()
             .find(|t| t.force_n >= 0.03)
             .map(|t| t.t_s - truth[0].t_s);
-        entry["mock_truth"] = json!({ "force_crossed_0_03_n_at_s": crossing });
+        if let RunEntry::Ran(ran) = &mut entry {
+            ran.mock_truth = Some(MockTruth {
+                force_crossed_0_03_n_at_s: crossing,
+            });
+        }
         entries.push(entry);
         match &outcome.surgery {
             Some(r) => {
@@ -458,25 +458,28 @@ pub fn run(args: DemoArgs) -> CliResult {
         }
         md.push('\n');
     }
-    let report = report_json(
-        entries,
-        surgery_report.as_ref(),
-        json!({
-            "provenance": provenance,
-            "demo": {
-                "mock_mode": if args.realtime { "realtime" } else { "lockstep" },
-                "pace": pace,
-                "duration_s": duration_s,
-                "wall_time_s": wall_s,
-                "figures_runs": extra_done.len(),
-                "figures_runs_wall_time_s": extra_s,
-                "summary_figures_wall_time_s": figures_s,
-                "gains": "stable",
-                "apply_delay_samples": delay.samples(),
-                "note": "each experiment on a fresh mock: a cold stage at rest at 9.0 mm, as the in-process simulation starts",
-            }
-        }),
-    );
+    let report = DemoReport {
+        provenance,
+        runs: entries,
+        surgery: surgery_report,
+        demo: DemoFigures {
+            mock_mode: if args.realtime {
+                "realtime"
+            } else {
+                "lockstep"
+            },
+            pace,
+            duration_s,
+            wall_time_s: wall_s,
+            figures_runs: extra_done.len(),
+            figures_runs_wall_time_s: extra_s,
+            summary_figures_wall_time_s: figures_s,
+            gains: "stable",
+            apply_delay_samples: delay.samples(),
+            note: "each experiment on a fresh mock: a cold stage at rest at 9.0 mm, as the \
+                   in-process simulation starts",
+        },
+    };
     write_json(&top.report_json(), &report)?;
     std::fs::write(top.report_md(), md)?;
     println!(

@@ -18,8 +18,9 @@ use crate::can::CanSpec;
 use crate::control::{GainSet, LawKind};
 use crate::gcs::SerialLink;
 use crate::identify::IdentifyPlan;
-use crate::runtime::identify_job::{PLANT_FILE, identify_to_folder};
-use crate::runtime::{MotionSpec, PaceRequest, interrupt, job};
+use crate::job;
+use crate::job::identify::{PLANT_FILE, identify_to_folder};
+use crate::runtime::{MotionSpec, PaceRequest, interrupt};
 use crate::sim::Compensation;
 
 /// Arguments of `pum-bridge identify`.

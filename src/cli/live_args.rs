@@ -28,7 +28,7 @@ pub struct Live {
 }
 
 impl Live {
-    /// The feed for [`crate::runtime::job::Output::live`].
+    /// The feed for [`crate::job::Output::live`].
     pub fn feed(&self) -> Option<&LiveFeed> {
         self.feed.as_ref()
     }

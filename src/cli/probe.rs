@@ -18,8 +18,8 @@ use crate::can::bus_load::{self, BusLoad};
 use crate::can::heartbeat::{NODES, node_index};
 use crate::can::sensor_probe::{self, NodeSdoReport};
 use crate::can::{
-    BusStats, CanSpec, EncoderReading, ForceReading, NodeSampleCounts, SensorEvent, SensorProfile,
-    SensorRxStats, SensorSetup,
+    BusStats, CanSpec, EncoderReading, ForceReading, Gathered, NodeSampleCounts, SampleWait,
+    SensorEvent, SensorProfile, SensorRxStats, SensorSetup,
 };
 use crate::gcs::link_budget::DEFAULT_ERROR_POLL;
 use crate::gcs::{BoxInfo, C867, DriverConfig, LinkBudget, SerialLink};
@@ -377,26 +377,19 @@ fn probe_sensors(
     for k in 0..cycles {
         let due = started + period.mul_f64(k as f64);
         sleep_until(due);
-        let sent = match input.master.send_sync() {
+        let sent = match input.sync(&mut pairing) {
             Ok(sent) => sent,
             Err(e) => {
                 bus_error = Some(e.to_string());
                 break;
             }
         };
-        pairing.begin_at(sent.counter, sent.started);
-        let deadline = (sent.at + SAMPLE_DEADLINE).min(due + period);
-        while !pairing.is_complete() {
-            match input.rx.events().recv_deadline(deadline) {
-                Ok(event) => {
-                    if let SensorEvent::BusError { detail, .. } = &event {
-                        bus_error = Some(detail.clone());
-                    }
-                    pairing.offer(&event);
-                    note(&event, &mut nodes);
-                }
-                Err(_) => break,
+        let mut wait = SampleWait::new((sent.at + SAMPLE_DEADLINE).min(due + period), None);
+        while let Gathered::Event { event, .. } = wait.next(&input, &mut pairing) {
+            if let SensorEvent::BusError { detail, .. } = &event {
+                bus_error = Some(detail.clone());
             }
+            note(&event, &mut nodes);
         }
         pairing.close();
         if bus_error.is_some() {

@@ -202,9 +202,9 @@ fn run_live(args: SurgeryArgs) -> CliResult {
     );
     let spec = link.spec(crate::runtime::MotionSpec::Surgery(Box::new(procedure)))?;
     let live = args.live.start()?;
-    let outcome = crate::runtime::job::run_to_folder(
+    let outcome = crate::job::run_to_folder(
         &spec,
-        crate::runtime::job::Output {
+        crate::job::Output {
             dir: &out,
             overwrite: args.overwrite,
             live: live.feed(),
@@ -274,14 +274,18 @@ pub fn run(args: SurgeryArgs) -> CliResult {
         None
     };
     if args.json {
-        let mut out = serde_json::json!({
-            "file": args.procedure.display().to_string(),
-            "valid": true,
-            "plan": plan,
-        });
-        if let Some((rig, run)) = &simulated {
-            out["simulation"] = simulation_json(rig, run);
-        }
+        let out = CheckReport {
+            file: args.procedure.display().to_string(),
+            valid: true,
+            plan: Some(&plan),
+            error: None,
+            simulation: simulated.as_ref().map(|(rig, run)| SimulationReport {
+                rig: rig_text(rig),
+                membrane_torn_at_s: run.torn_at_s,
+                events: &run.events,
+                surgery: &run.report,
+            }),
+        };
         println!("{}", serde_json::to_string_pretty(&out)?);
     } else {
         print!("{}", plan_text(&args.procedure, &procedure, &plan));
@@ -295,16 +299,54 @@ pub fn run(args: SurgeryArgs) -> CliResult {
     })
 }
 
-fn error_json(args: &SurgeryArgs, e: &ProcedureError) -> serde_json::Value {
-    serde_json::json!({
-        "file": args.procedure.display().to_string(),
-        "valid": false,
-        "error": {
-            "line": e.line(),
-            "key": e.key(),
-            "message": e.to_string(),
-        },
-    })
+/// What `surgery --check --json` prints.
+#[derive(serde::Serialize)]
+struct CheckReport<'a> {
+    /// The procedure file.
+    file: String,
+    /// It validated.
+    valid: bool,
+    /// Its plan (valid files).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    plan: Option<&'a crate::surgery::Plan>,
+    /// What is wrong with it (invalid files).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    error: Option<CheckError>,
+    /// The offline run (`--simulate`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    simulation: Option<SimulationReport<'a>>,
+}
+
+/// A procedure file's error: where and what.
+#[derive(serde::Serialize)]
+struct CheckError {
+    line: Option<usize>,
+    key: Option<String>,
+    message: String,
+}
+
+/// The offline run of `--simulate`.
+#[derive(serde::Serialize)]
+struct SimulationReport<'a> {
+    rig: String,
+    membrane_torn_at_s: Option<f64>,
+    events: &'a [crate::surgery::SequencerEvent],
+    surgery: &'a crate::surgery::SurgeryReport,
+}
+
+fn error_json(args: &SurgeryArgs, e: &ProcedureError) -> String {
+    let report = CheckReport {
+        file: args.procedure.display().to_string(),
+        valid: false,
+        plan: None,
+        error: Some(CheckError {
+            line: e.line(),
+            key: e.key().map(str::to_owned),
+            message: e.to_string(),
+        }),
+        simulation: None,
+    };
+    serde_json::to_string(&report).unwrap_or_default()
 }
 
 /// `9.0000` or `9.0000…10.8000` (mm, 4 decimals: 0.1 µm).
@@ -491,15 +533,6 @@ fn rig_text(rig: &OfflineRig) -> String {
         "the mock's {} plant, {membrane}; {}",
         rig.profile.name, rig.controller
     )
-}
-
-fn simulation_json(rig: &OfflineRig, run: &OfflineRun) -> serde_json::Value {
-    serde_json::json!({
-        "rig": rig_text(rig),
-        "membrane_torn_at_s": run.torn_at_s,
-        "events": run.events,
-        "surgery": run.report,
-    })
 }
 
 /// The offline run as text: outcome, contact, tear, and the phase table.

@@ -17,10 +17,9 @@ use super::live_args::LiveArgs;
 use crate::can::{CanSpec, SensorProfile};
 use crate::control::{GainSet, LawKind};
 use crate::gcs::SerialLink;
+use crate::job;
 use crate::plant::PlantFile;
-use crate::runtime::{
-    MotionSpec, PaceRequest, RunSpec, SafetyConfig, TrackSpec, Wave, interrupt, job,
-};
+use crate::runtime::{MotionSpec, PaceRequest, RunSpec, SafetyConfig, TrackSpec, Wave, interrupt};
 use crate::sim::Compensation;
 
 /// The serial link and rate options shared by `track` and `surgery`.
@@ -281,10 +280,10 @@ pub fn finish(outcome: &job::JobOutcome) -> CliResult {
     }
     if let Some(line) = outcome.failure_line() {
         eprintln!("pum-bridge: {line}");
-    } else if outcome.exit_code() == crate::report::verdict::EXIT_NOT_WELL_BEHAVED {
+    } else if outcome.exit_code() == crate::metrics::verdict::EXIT_NOT_WELL_BEHAVED {
         eprintln!(
             "pum-bridge: the run completed, but the control was not well behaved (exit {})",
-            crate::report::verdict::EXIT_NOT_WELL_BEHAVED
+            crate::metrics::verdict::EXIT_NOT_WELL_BEHAVED
         );
     }
     Ok(ExitCode::from(outcome.exit_code()))

@@ -17,7 +17,7 @@ use super::{
 pub const NAME: &str = "aibc_eso";
 
 /// Gains of (49)–(50).
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, schemars::JsonSchema)]
 pub struct AibcEsoGains {
     /// k1 (1/s).
     pub k1: f64,

@@ -29,7 +29,7 @@ use super::{
 pub const NAME: &str = "itsmaibc";
 
 /// Gains of (46), (45).
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, schemars::JsonSchema)]
 pub struct ItsmaibcGains {
     /// k1, weight of e in σ (9).
     pub k1: f64,

@@ -97,16 +97,8 @@ pub struct Measurement {
     pub velocity_mm_s: f64,
 }
 
-/// The desired trajectory at one instant, with analytic derivatives.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct ReferenceSample {
-    /// x_d (mm).
-    pub position_mm: f64,
-    /// x_d' (mm/s).
-    pub velocity_mm_s: f64,
-    /// x_d'' (mm/s²).
-    pub acceleration_mm_s2: f64,
-}
+/// The desired trajectory at one instant (`crate::reference`'s, what every law tracks).
+pub use crate::reference::ReferenceSample;
 
 /// A control law: one call per sample, measured state and reference in, saturated volts out.
 pub trait ControlLaw {
@@ -150,7 +142,7 @@ pub(crate) fn sgn(x: f64) -> f64 {
 }
 
 /// The nominal linear model m_n x'' + b_n x' + k_n x = T u on which the laws and the ESO are built.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, schemars::JsonSchema)]
 pub struct NominalPlant {
     /// m_n (the paper normalises it to 1).
     pub mass: f64,

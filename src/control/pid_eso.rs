@@ -12,7 +12,7 @@ use super::{
 pub const NAME: &str = "pid_eso";
 
 /// Gains of (48).
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, schemars::JsonSchema)]
 pub struct PidEsoGains {
     /// K_p (V/mm).
     pub kp: f64,

@@ -17,7 +17,7 @@ use super::{
 pub const NAME: &str = "pidsmc_eso";
 
 /// Gains of (51).
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, schemars::JsonSchema)]
 pub struct PidsmcEsoGains {
     /// m_c, slope of the sliding variable (1/s).
     pub mc: f64,

@@ -3,7 +3,7 @@
 use pum_protocols::gcs::error_code;
 
 /// The box's error register as `ERR?` answered it, with the code's meaning.
-#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, schemars::JsonSchema)]
 pub struct ErrorState {
     /// The code (0 = no error; negative codes come from real firmware).
     pub code: i32,
@@ -37,7 +37,7 @@ impl ErrorState {
 }
 
 /// The soft travel range (`TMN?`/`TMX?`), in stage coordinates.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, schemars::JsonSchema)]
 pub struct TravelLimits {
     /// Lowest commandable position, mm.
     pub min_mm: f64,
@@ -53,7 +53,7 @@ impl TravelLimits {
 }
 
 /// Everything `probe` reports about the box.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, schemars::JsonSchema)]
 pub struct BoxInfo {
     /// The port it was reached on.
     pub port: String,

@@ -40,7 +40,7 @@ pub const DEFAULT_ERROR_POLL: Duration = Duration::from_millis(100);
 const CANDIDATE_RATES_HZ: [u32; 10] = [1000, 800, 500, 400, 250, 200, 100, 50, 20, 10];
 
 /// Whether the link carries the rate.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, schemars::JsonSchema)]
 #[serde(rename_all = "lowercase")]
 pub enum Verdict {
     /// At or below [`FITS_UTILISATION`].
@@ -62,7 +62,7 @@ impl fmt::Display for Verdict {
 }
 
 /// The byte budget of a link at a cycle rate.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, schemars::JsonSchema)]
 pub struct LinkBudget {
     /// The link.
     pub link: SerialLink,

@@ -156,7 +156,7 @@ pub enum DriveRefused {
 }
 
 /// The run link's counters, as a snapshot.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, schemars::JsonSchema)]
 pub struct RunLinkStats {
     /// Drive values queued.
     pub drives_queued: u64,

@@ -5,7 +5,7 @@ use std::str::FromStr;
 
 /// The link to the box. It decides the byte budget and the delay the loop sees
 /// ([`LinkBudget`](super::LinkBudget)).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, schemars::JsonSchema)]
 #[serde(tag = "kind", rename_all = "lowercase")]
 pub enum SerialLink {
     /// The USB port (a ttyUSB/ttyACM device, USB 0x1a72:0x1009): no UART byte time, but answers

@@ -24,7 +24,7 @@ use super::{IdentifyError, Phase, Recording, heat, hysteresis};
 const MOTION_COUNTS: f64 = 3.0;
 
 /// One sweep.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, schemars::JsonSchema)]
 pub struct Sweep {
     /// +1 (towards +x) or −1.
     pub direction: f64,

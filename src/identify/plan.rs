@@ -34,7 +34,9 @@ use super::IdentifyError;
 use crate::control::SineDrive;
 
 /// The phases of an identification run, as trace phase indices.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum Phase {
     /// At rest, 0 V.

@@ -68,7 +68,7 @@ pub fn chatter_figures(
         return None;
     }
     let first = t_s
-        .partition_point(|&t| t < window_start_s - crate::report::metrics::WINDOW_TOLERANCE_S)
+        .partition_point(|&t| t < window_start_s - crate::metrics::run_metrics::WINDOW_TOLERANCE_S)
         .max(2);
     if n < first + 2 {
         return None;

@@ -7,7 +7,7 @@
 //! options); only its figures are kept (52 traces of a long run would be ~0.5 GB).
 
 use crate::control::LawKind;
-use crate::report::RunMetrics;
+use crate::metrics::RunMetrics;
 use crate::sim::{SimError, simulate};
 
 use super::experiment::{RunFlags, RunOutcome, RunSpec, Wave};

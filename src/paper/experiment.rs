@@ -4,15 +4,15 @@
 use std::fmt;
 
 use crate::control::{ControllerConfig, LawKind};
+use crate::metrics::RunMetrics;
 use crate::reference::{Reference, Sine, Triangle};
-use crate::report::RunMetrics;
 use crate::sim::{SimResult, SimRun};
 
 use super::PaperOptions;
 use super::published::{FREQUENCIES_HZ, PublishedErrors};
 
 /// The limits of the verdict flags, shared with every live run (report/verdict.rs).
-pub use crate::report::verdict::{CHATTER_FLAG_V_PER_SAMPLE, SATURATED_FLAG_FRACTION};
+pub use crate::metrics::verdict::{CHATTER_FLAG_V_PER_SAMPLE, SATURATED_FLAG_FRACTION};
 
 /// The two test waves.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]

@@ -18,7 +18,7 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use crate::control::{Adaptation, LawKind, SineDrive};
-use crate::runtime::job::JobOutcome;
+use crate::job::JobOutcome;
 use crate::runtime::{MotionSpec, OpenLoopSpec, RunResult, TrackSpec, Wave as TrackWave};
 use crate::sim::{PlantModel, SimRun};
 use crate::surgery::Procedure;

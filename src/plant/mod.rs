@@ -58,7 +58,7 @@ use crate::control::NominalPlant;
 pub const DEFAULT_STRIBECK_VELOCITY_MM_S: f64 = 1.0;
 
 /// The input delay as measured: `samples` sample periods of a loop at `rate_hz`.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, schemars::JsonSchema)]
 pub struct MeasuredDelay {
     /// Samples between sampling y_k and u_k taking effect.
     pub samples: f64,
@@ -79,7 +79,7 @@ impl MeasuredDelay {
 }
 
 /// How good an identified model is (written by `identify`, carried along, not used by the laws).
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, schemars::JsonSchema)]
 pub struct IdentificationSummary {
     /// MATLAB-`compare` fit on the estimation data, %.
     pub fit_percent: f64,

@@ -7,7 +7,7 @@ use serde::Serialize;
 use super::time_base::UnixTime;
 
 /// The tool, its build, the command and the host.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, schemars::JsonSchema)]
 pub struct Provenance {
     /// `pum-bridge`.
     pub tool: &'static str,

@@ -62,7 +62,7 @@ impl TimeBase {
 }
 
 /// One instant as Unix time: nanoseconds since the epoch and the same in RFC 3339 UTC.
-#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, schemars::JsonSchema)]
 pub struct UnixTime {
     /// Nanoseconds since 1970-01-01T00:00:00Z.
     pub unix_ns: u64,
@@ -95,7 +95,7 @@ impl UnixTime {
 ///   the cycles); its `sync_unix_us` column is the cycle's SYNC in µs since the epoch, the time
 ///   can.log gives that SYNC frame;
 /// - `run.mcap`: log times in ns since the epoch.
-#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, schemars::JsonSchema)]
 pub struct RecordOrigins {
     /// serial.log's 0 s.
     pub serial_log_origin: UnixTime,

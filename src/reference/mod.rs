@@ -15,13 +15,23 @@ pub mod sine;
 pub mod step;
 pub mod triangle;
 
-pub use crate::control::ReferenceSample;
 pub use constant_velocity::ConstantVelocity;
 pub use point_to_point::PointToPoint;
 pub use sequence::{Segment, Sequence};
 pub use sine::Sine;
 pub use step::Step;
 pub use triangle::Triangle;
+
+/// The desired trajectory at one instant, with analytic derivatives.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ReferenceSample {
+    /// x_d (mm).
+    pub position_mm: f64,
+    /// x_d' (mm/s).
+    pub velocity_mm_s: f64,
+    /// x_d'' (mm/s²).
+    pub acceleration_mm_s2: f64,
+}
 
 /// Errors of building a reference.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

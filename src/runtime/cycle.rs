@@ -12,7 +12,7 @@
 
 use std::time::{Duration, Instant};
 
-use crossbeam_channel::{RecvTimeoutError, Sender, TrySendError};
+use crossbeam_channel::{Sender, TrySendError};
 use pum_protocols::can::SyncCounter;
 use pum_protocols::gcs::drive::{smo_from_volts, volts_from_smo};
 
@@ -23,12 +23,12 @@ use super::stuck_encoder::StuckEncoderWatch;
 use super::timing_figures::CycleTiming;
 use super::track_end::TrackEnd;
 use super::{Pace, StopReason, run_result::StopRecord};
-use crate::can::{CycleSamples, SamplePairing, SensorEvent, SensorInput};
+use crate::can::{CycleSamples, Gathered, SamplePairing, SampleWait, SensorEvent, SensorInput};
 use crate::control::ClosedLoop;
 use crate::gcs::{DriveRefused, LinkEvent, RunLink};
 use crate::identify::OpenLoopDrive;
+use crate::metrics::{MetricSample, MetricsAccumulator};
 use crate::record::{CycleRecord, RunEvent};
-use crate::report::{MetricSample, MetricsAccumulator};
 use crate::surgery::{Phase, RuntimeAbort, SensorView, SurgeryStep};
 
 /// SYNC instants kept to match late `DriveWritten` events to their cycle (a write more than
@@ -389,8 +389,8 @@ impl MotionRun {
         }
 
         // 2. SYNC with the next counter; the nodes answer it with their TPDOs.
-        let (counter, sync_at, sync_started) = match self.input.master.send_sync() {
-            Ok(sent) => (sent.counter, sent.at, sent.started),
+        let (counter, sync_at) = match self.input.sync(&mut self.pairing) {
+            Ok(sent) => (sent.counter, sent.at),
             Err(e) => {
                 // The transport's own words (which adapter, what failed) for the abort line;
                 // formatting allocates, once, on the way out.
@@ -399,26 +399,22 @@ impl MotionRun {
                 }
                 self.fault(k, StopReason::SyncFailed);
                 let now = Instant::now();
-                (self.input.master.next_counter(), now, now)
+                let counter = self.input.master.next_counter();
+                self.pairing.begin_at(counter, now);
+                (counter, now)
             }
         };
         self.sync_ring[(k as usize) % SYNC_RING] = (k, Some(sync_at));
-        self.pairing.begin_at(counter, sync_started);
 
         // 3. Both samples of this cycle (paired by SYNC counter, or by time for nodes that echo
         //    none), until the sample deadline.
-        let mut sample_deadline = sync_at + self.sample_wait;
-        while !self.pairing.is_complete() {
-            match self.input.rx.events().recv_deadline(sample_deadline) {
-                Ok(event) => {
-                    if self.pairing.offer(&event) {
-                        sample_deadline = sample_deadline.min(Instant::now() + self.partner_wait);
-                    } else {
-                        self.sensor_event(k, event);
-                    }
-                }
-                Err(RecvTimeoutError::Timeout) => break,
-                Err(RecvTimeoutError::Disconnected) => {
+        let mut wait = SampleWait::new(sync_at + self.sample_wait, Some(self.partner_wait));
+        loop {
+            match wait.next(&self.input, &mut self.pairing) {
+                Gathered::Event { taken: true, .. } => {}
+                Gathered::Event { event, .. } => self.sensor_event(k, event),
+                Gathered::Complete | Gathered::TimedOut => break,
+                Gathered::Disconnected => {
                     self.fault(k, StopReason::CanBusError);
                     break;
                 }

@@ -20,9 +20,7 @@
 pub mod cycle;
 pub mod deadline;
 mod error;
-pub mod identify_job;
 pub mod interrupt;
-pub mod job;
 pub mod output_guard;
 mod pace;
 pub mod panic_record;

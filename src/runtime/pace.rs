@@ -6,7 +6,7 @@ use std::str::FromStr;
 use pum_protocols::gcs::MockClock;
 
 /// The pace of the cycle.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, schemars::JsonSchema)]
 #[serde(rename_all = "lowercase")]
 pub enum Pace {
     /// Absolute deadlines at the rate ([`super::deadline::DeadlineClock`]): what a real box needs.

@@ -1,7 +1,7 @@
 //! The pre-flight check: before every live `track` and `surgery`, the run is simulated offline
 //! — the same law, gains, rate, start and reference, on the plant in use, with the delay the
 //! link is expected to add — and refused before any motion if the prediction carries a flag of
-//! the run verdict ([`crate::report::verdict`], the same limits as the measured run's): it
+//! the run verdict ([`crate::metrics::verdict`], the same limits as the measured run's): it
 //! diverges, saturates more than 5 % of the experiment, or chatters (mean |Δu| above 1 V per
 //! sample). `--no-preflight` runs it anyway (the prediction is still made and reported, verdict
 //! `overridden`).
@@ -35,8 +35,8 @@ use pum_protocols::gcs::MockClock;
 use super::{MotionSpec, Pace, RunSpec};
 use crate::control::{ControllerConfig, DelaySamples, MAX_DELAY_SAMPLES};
 use crate::gcs::LinkBudget;
-use crate::report::verdict::{CHATTER_FLAG_V_PER_SAMPLE, SATURATED_FLAG_FRACTION, Verdict};
-use crate::report::{MetricSample, MetricsAccumulator};
+use crate::metrics::verdict::{CHATTER_FLAG_V_PER_SAMPLE, SATURATED_FLAG_FRACTION, Verdict};
+use crate::metrics::{MetricSample, MetricsAccumulator};
 use crate::sim::{Compensation, PlantModel, SimRun, simulate};
 use crate::surgery::offline::{OfflineRig, run_offline};
 
@@ -64,7 +64,7 @@ pub fn track_horizon_s(duration_s: f64, frequency_hz: f64, rate_hz: f64) -> f64 
 }
 
 /// Where the expected delay came from.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum DelaySource {
     /// The plant file's `[delay]`, measured by `identify`.
@@ -80,7 +80,7 @@ pub enum DelaySource {
 }
 
 /// The delay the run expects between sampling and the drive taking effect.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct ExpectedDelay {
     /// Samples of the run's period (at most 8).
     pub samples: f64,
@@ -124,7 +124,7 @@ pub fn expected_delay(
 }
 
 /// The pre-flight's verdict.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum PreflightVerdict {
     /// Within every limit.
@@ -136,7 +136,7 @@ pub enum PreflightVerdict {
 }
 
 /// What the pre-flight predicted (report.json's `"preflight"`).
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct PreflightReport {
     /// Predicted e_rms over the experiment's window (mm).
     pub e_rms_mm: f64,

@@ -56,7 +56,7 @@ impl RealtimeRequest {
 }
 
 /// A thread of the chain.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum ThreadRole {
     /// The cycle thread: SYNC, samples, law, drive.
@@ -86,7 +86,7 @@ impl ThreadRole {
 }
 
 /// What one thread was granted.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, schemars::JsonSchema)]
 pub struct ThreadGrant {
     /// The thread's name.
     pub thread: String,
@@ -103,7 +103,7 @@ pub struct ThreadGrant {
 }
 
 /// What was granted, for the report.
-#[derive(Debug, Clone, PartialEq, Eq, Default, Serialize)]
+#[derive(Debug, Clone, PartialEq, Eq, Default, Serialize, schemars::JsonSchema)]
 pub struct RealtimeReport {
     /// One line per setting: granted, or refused and why.
     pub notes: Vec<String>,

@@ -8,7 +8,7 @@ use super::{Pace, RunTiming, StopReason, Wave};
 use crate::can::{BusInfo, BusStats, SensorRxStats};
 use crate::control::{ControllerConfig, SineDrive};
 use crate::gcs::{BoxInfo, DriverStats, LinkBudget, RunLinkStats, SerialLink};
-use crate::report::{RunMetrics, Verdict};
+use crate::metrics::{RunMetrics, Verdict};
 use crate::surgery::{AbortAction, Sequencer, SequencerError, SequencerEvent};
 
 /// Where and why the run stopped early.
@@ -25,7 +25,7 @@ pub struct StopRecord {
 }
 
 /// Where the stage was at the end of the run, as the encoder read it.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct EndPosition {
     /// The last valid encoder reading (mm).
     pub position_mm: f64,
@@ -37,7 +37,7 @@ pub struct EndPosition {
 }
 
 /// How the delay was compensated, and why.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct CompensationReport {
     /// What was asked: `auto`, `off` or a number.
     pub requested: String,
@@ -63,7 +63,7 @@ pub struct SurgeryRun {
 }
 
 /// What the shutdown did.
-#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct ShutdownReport {
     /// One line per step: done, or why not.
     pub steps: Vec<String>,
@@ -74,7 +74,7 @@ pub struct ShutdownReport {
 }
 
 /// How an open-loop plan (`identify`, an open-loop drive) went.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, schemars::JsonSchema)]
 pub struct OpenLoopRun {
     /// Every step of the plan ran.
     pub finished: bool,

@@ -65,7 +65,7 @@ pub enum MotionSettings {
 }
 
 /// The gains the law runs with.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, schemars::JsonSchema)]
 #[serde(untagged)]
 pub enum GainValues {
     /// ITSMAIBC.

@@ -24,7 +24,7 @@ use super::timing_figures::measure_naive_sleep;
 use super::track_end::TrackEnd;
 use super::{MotionSpec, Pace, RunSpec, RuntimeError, interrupt};
 use crate::can::heartbeat::{NODES, node_index};
-use crate::can::{SensorEvent, SensorInput, SensorRxConfig, SensorRxStats};
+use crate::can::{Gathered, SampleWait, SensorEvent, SensorInput, SensorRxConfig, SensorRxStats};
 use crate::control::{
     ClosedLoop, ClosedLoopError, ControllerConfig, DelaySamples, MAX_DELAY_SAMPLES, SamplePeriod,
     eso,
@@ -32,8 +32,8 @@ use crate::control::{
 use crate::gcs::link_budget::DEFAULT_ERROR_POLL;
 use crate::gcs::{BoxInfo, C867, DriverConfig, LinkBudget, RunLinkConfig, Verdict};
 use crate::identify::{IdentifyPlan, OpenLoopDrive, Phase as IdentifyPhase};
+use crate::metrics::MetricsAccumulator;
 use crate::record::RecorderLinks;
-use crate::report::MetricsAccumulator;
 use crate::sim::{Compensation, SimRun};
 use crate::surgery::SurgeryStep;
 
@@ -376,17 +376,9 @@ fn first_samples(input: &mut SensorInput) -> Result<(f64, f64), RuntimeError> {
     let mut pairing = input.pairing();
     let mut missing = Vec::new();
     for _ in 0..FIRST_SAMPLE_SYNCS {
-        let sent = input.master.send_sync()?;
-        pairing.begin_at(sent.counter, sent.started);
-        let until = sent.at + FIRST_SAMPLE_WAIT;
-        while !pairing.is_complete() {
-            match input.rx.events().recv_deadline(until) {
-                Ok(event) => {
-                    pairing.offer(&event);
-                }
-                Err(_) => break,
-            }
-        }
+        let sent = input.sync(&mut pairing)?;
+        let mut wait = SampleWait::new(sent.at + FIRST_SAMPLE_WAIT, None);
+        while let Gathered::Event { .. } = wait.next(input, &mut pairing) {}
         let Some(samples) = pairing.close() else {
             continue;
         };

@@ -91,7 +91,7 @@ impl MicrosHistogram {
 }
 
 /// p50/p99/max of one timing figure (None when nothing was measured).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct Percentiles {
     /// How many values.
     pub count: u64,

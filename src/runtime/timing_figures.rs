@@ -124,7 +124,7 @@ pub fn measure_naive_sleep(
 }
 
 /// Samples of one node over the run.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, schemars::JsonSchema)]
 pub struct NodeTiming {
     /// On time, missing (the cycle closed without it), late (it came after its cycle).
     #[serde(flatten)]
@@ -132,7 +132,7 @@ pub struct NodeTiming {
 }
 
 /// The `timing` object of a run's report.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct RunTiming {
     /// `realtime` or `free`.
     pub pace: Pace,

@@ -7,7 +7,7 @@
 //!   yes, the paper's rig had a 16-bit DAC), the plant ([`PlantModel`]: the mock's m663 physics or
 //!   the exact nominal (47)), and the start (initial error).
 //! - [`simulate`] runs it and returns a [`SimResult`]: the trace, the figures over the window after
-//!   the first reference period ([`crate::report::RunMetrics`]), and where it diverged, if it did.
+//!   the first reference period ([`crate::metrics::RunMetrics`]), and where it diverged, if it did.
 //!
 //! ```
 //! use pum_bridge::control::{ControllerConfig, GainSet, LawKind};

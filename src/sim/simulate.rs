@@ -7,7 +7,7 @@ use pum_protocols::gcs::drive::volts_from_smo;
 
 use super::{NominalStage, PlantModel, SimError, SimResult, SimRun, TraceRow};
 use crate::control::{ClosedLoop, DelaySamples};
-use crate::report::MetricsAccumulator;
+use crate::metrics::MetricsAccumulator;
 
 /// What the loop needs from a simulated stage: move on in time, read the sensor, take a drive value.
 pub(crate) trait Stage {

@@ -1,6 +1,6 @@
 //! What a simulated run records: one row per sample and the run's figures.
 
-use crate::report::{MetricSample, RunMetrics};
+use crate::metrics::{MetricSample, RunMetrics};
 
 /// One sample of a run, recorded after the cycle computed u_k.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]

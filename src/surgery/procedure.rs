@@ -154,7 +154,7 @@ pub struct Limits {
 }
 
 /// One step of the procedure.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct Step {
     /// Unique name (phase name in reports).
     pub name: String,
@@ -192,7 +192,7 @@ impl Step {
 }
 
 /// The step kinds.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum StepKind {
     /// Forward at constant velocity until a trigger, within a travel limit and a timeout.
@@ -218,7 +218,7 @@ impl StepKind {
 }
 
 /// `kind = "approach"`: forward (+x, towards the membrane) at constant velocity until `until`.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct Approach {
     /// The constant approach velocity, forward (mm/s).
     pub velocity_mm_s: f64,
@@ -239,7 +239,7 @@ impl Approach {
 }
 
 /// `kind = "move"`: a minimum-jerk move, relative (`distance_mm`) or absolute (`to_mm`).
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct Move {
     /// Where the move goes.
     pub target: MoveTarget,
@@ -248,7 +248,7 @@ pub struct Move {
 }
 
 /// Where a move goes.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum MoveTarget {
     /// `distance_mm`: this far from where the step starts (+ forward).
@@ -264,14 +264,14 @@ pub enum MoveTarget {
 }
 
 /// `kind = "dwell"`: stand still.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct Dwell {
     /// How long (s).
     pub duration_s: f64,
 }
 
 /// `kind = "retract"`: back out.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct Retract {
     /// Where to.
     pub target: RetractTarget,
@@ -280,7 +280,7 @@ pub struct Retract {
 }
 
 /// Where a retract goes.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum RetractTarget {
     /// `to = "start"`: the position the run started at.
@@ -293,7 +293,7 @@ pub enum RetractTarget {
 }
 
 /// How fast a retract goes.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum Pace {
     /// `velocity_mm_s`: a minimum-jerk move whose peak velocity is this (the duration follows from
@@ -310,7 +310,7 @@ pub enum Pace {
 }
 
 /// A condition checked at every sample of a step, and what it means when it holds.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct Trigger {
     /// The condition.
     #[serde(flatten)]
@@ -322,7 +322,7 @@ pub struct Trigger {
 }
 
 /// Trigger conditions (`kind` in the file).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, schemars::JsonSchema)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Condition {
     /// The force reaches `force_above_n` (F ≥ threshold) on `debounce_samples` consecutive samples.
@@ -416,7 +416,7 @@ impl TriggerKind {
 }
 
 /// The position of a `position_reached` trigger.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum PositionTarget {
     /// `position_mm`: absolute stage position.
@@ -432,7 +432,7 @@ pub enum PositionTarget {
 }
 
 /// What a trigger means.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum Then {
     /// Go on with the next step (from the current reference position and velocity).

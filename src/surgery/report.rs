@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 use super::sequencer::Status;
 
 /// How the procedure ended.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum Outcome {
     /// Every step done.
@@ -20,7 +20,7 @@ pub enum Outcome {
 }
 
 /// One phase of the report.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct PhaseReport {
     /// Step name, or `on_abort.hold` / `on_abort.retract`.
     pub name: String,
@@ -35,7 +35,7 @@ pub struct PhaseReport {
 }
 
 /// The surgery report.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct SurgeryReport {
     /// Procedure name.
     pub procedure: String,

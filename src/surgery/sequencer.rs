@@ -99,7 +99,7 @@ pub enum Status {
 }
 
 /// A phase of the timeline: a step, or the two phases of on_abort.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum Phase {
     /// Step `i`.

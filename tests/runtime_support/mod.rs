@@ -349,6 +349,40 @@ pub fn assert_row_equals_message(
     }
 }
 
+/// `instance` (a JSON file the binaries wrote) follows `docs/schema/<schema>`, by Python's
+/// `jsonschema` (the reference validator, Draft 2020-12 as schemars writes it); every error is
+/// named in the panic.
+#[allow(dead_code)]
+pub fn assert_follows_schema(schema: &str, instance: &Path) {
+    let schema_path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("docs/schema")
+        .join(schema);
+    let script = "import json, sys, jsonschema\n\
+        schema = json.load(open(sys.argv[1]))\n\
+        instance = json.load(open(sys.argv[2]))\n\
+        cls = jsonschema.validators.validator_for(schema)\n\
+        cls.check_schema(schema)\n\
+        errors = sorted(cls(schema).iter_errors(instance), key=lambda e: list(e.absolute_path))\n\
+        for e in errors[:20]:\n\
+        \x20   print('/'.join(map(str, e.absolute_path)) or '(top)', ':', e.message[:300])\n\
+        sys.exit(1 if errors else 0)\n";
+    let out = std::process::Command::new(python_env())
+        .arg("-c")
+        .arg(script)
+        .arg(&schema_path)
+        .arg(instance)
+        .output()
+        .expect("the venv's python runs");
+    assert!(
+        out.status.success(),
+        "{} does not follow {}:\n{}{}",
+        instance.display(),
+        schema_path.display(),
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
 /// The tests' Python interpreter: `PUM_PYTHON` if set, else the venv `scripts/python-env.sh`
 /// makes under the target directory (PIPython, pyserial, canopen, python-can and mcap from PyPI,
 /// pinned; `.ci/run` makes it before the tests). Without it the test fails and says why: a

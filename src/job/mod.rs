@@ -4,23 +4,25 @@
 //! figures, and write `report.md` and `report.json`. The folder is complete whether the run
 //! completed, stopped on a fault, was interrupted, or could not start.
 
+pub mod identify;
+
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use serde_json::Value;
-
-use super::{MotionSpec, RunResult, RunSpec, RuntimeError, Wave};
 use crate::record::messages::EventLevel;
 use crate::record::trace_csv::TracePrecision;
 use crate::record::{
     LiveFeed, RecordError, Recorder, RecorderConfig, RecorderStats, RunEvent, RunFolder,
     TraceColumns, read_trace,
 };
-use crate::record::{Provenance, RecordOrigins, UnixTime};
+use crate::record::{Provenance, UnixTime};
 use crate::report::markdown::{provenance_section, run_section, surgery_section, write_markdown};
 use crate::report::run_plots::write_run_plots;
-use crate::report::run_report::{SimulatedFigures, report_json, run_entry, write_json};
+use crate::report::run_report::{
+    NotStartedEntry, RunEntry, RunReport, SimulatedFigures, run_entry, write_json,
+};
 use crate::report::surgery_figure::SurgeryMarks;
+use crate::runtime::{MotionSpec, RunResult, RunSpec, RuntimeError, Wave};
 use crate::sim::SimResult;
 use crate::surgery::SurgeryReport;
 
@@ -40,7 +42,7 @@ pub struct JobOutcome {
     /// The comparison with the in-process simulation, if one was given.
     pub simulated: Option<SimulatedFigures>,
     /// The run's entry of report.json.
-    pub entry: Value,
+    pub entry: RunEntry,
     /// The plots written (stems).
     pub plots: Vec<PathBuf>,
     /// The report.md section of the run.
@@ -59,7 +61,7 @@ impl JobOutcome {
         }
         match &self.result {
             Ok(r) if r.completed() && r.verdict().well_behaved() => 0,
-            Ok(r) if r.completed() => crate::report::verdict::EXIT_NOT_WELL_BEHAVED,
+            Ok(r) if r.completed() => crate::metrics::verdict::EXIT_NOT_WELL_BEHAVED,
             Ok(_) => 1,
             Err(
                 RuntimeError::BadParameter(_)
@@ -128,15 +130,6 @@ pub fn compare_with_simulation(
     }
 }
 
-/// report.json's record fields: where it came from and how its files' times line up.
-#[derive(serde::Serialize)]
-struct RecordHeader<'a> {
-    provenance: &'a Provenance,
-    time_base: Option<&'a RecordOrigins>,
-    /// The `--plant` file the law was built on (None: the paper's nominal model).
-    plant_file: Option<&'a Path>,
-}
-
 /// Why a job did not run.
 #[derive(Debug, thiserror::Error)]
 pub enum JobError {
@@ -180,7 +173,7 @@ impl<'a> Output<'a> {
 }
 
 /// Runs `spec` into `out` and writes the folder's reports. The spec is checked first
-/// ([`super::setup::validate`]): bad input leaves no folder behind. `simulation`: an in-process
+/// ([`crate::runtime::setup::validate`]): bad input leaves no folder behind. `simulation`: an in-process
 /// simulation of the same configuration to compare with, and the shift of its positions to
 /// stage coordinates (see [`compare_with_simulation`]); `published`: the paper's
 /// (e_rms, e_max) for the same cell.
@@ -191,7 +184,7 @@ pub fn run_to_folder(
     simulation: Option<(&SimResult, f64)>,
     published: Option<(f64, f64)>,
 ) -> Result<JobOutcome, JobError> {
-    super::setup::validate(spec).map_err(JobError::BadInput)?;
+    crate::runtime::setup::validate(spec).map_err(JobError::BadInput)?;
     crate::record::space::check(
         out.dir,
         crate::record::space::PlannedRecord::for_cycles(spec.cycles_upper_bound()),
@@ -212,7 +205,7 @@ pub fn run_to_folder(
         ..RecorderConfig::new(spec.can.candump_iface(), spec.phase_names())
     };
     let (recorder, links) = Recorder::start(&folder, config)?;
-    let result = super::run(spec, &links);
+    let result = crate::runtime::run(spec, &links);
     // The run's last line on `/events`: how it ended.
     let _ = links.events.try_send(match &result {
         Ok(r) => match r.abort_line() {
@@ -294,7 +287,9 @@ pub fn run_to_folder(
                 markdown.push_str(&surgery_section("###", report, &events));
             }
             let mut entry = run_entry(r, None, simulated.as_ref(), published);
-            entry["trace_rows"] = recorder_stats.trace_rows.into();
+            if let RunEntry::Ran(ran) = &mut entry {
+                ran.trace_rows = Some(recorder_stats.trace_rows);
+            }
             entry
         }
         Err(e) => {
@@ -303,16 +298,16 @@ pub fn run_to_folder(
                 "## {title}\n\n**The run could not start**: {e}\n\nNothing moved. The serial \
                  transcript and the CAN log of the attempt are in this folder.\n"
             );
-            let mut entry = serde_json::json!({
-                "name": title,
-                "completed": false,
-                "error": e.to_string(),
-                "recorder_dropped": 0,
-            });
-            if let RuntimeError::Preflight(report) = e {
-                entry["preflight"] = serde_json::to_value(report).unwrap_or_default();
-            }
-            entry
+            RunEntry::NotStarted(Box::new(NotStartedEntry {
+                name: title.to_owned(),
+                completed: false,
+                error: e.to_string(),
+                recorder_dropped: 0,
+                preflight: match e {
+                    RuntimeError::Preflight(report) => Some((**report).clone()),
+                    _ => None,
+                },
+            }))
         }
     };
     if !problems.is_empty() {
@@ -325,16 +320,13 @@ pub fn run_to_folder(
             .map_or_else(|| UnixTime::from_ns(0), |o| o.serial_log_origin.clone()),
     );
     let plant_file = spec.plant.as_ref().and_then(|p| p.path.as_deref());
-    let header = RecordHeader {
-        provenance: &provenance,
-        time_base: recorder_stats.origins.as_ref(),
-        plant_file,
+    let report = RunReport {
+        provenance: provenance.clone(),
+        time_base: recorder_stats.origins.clone(),
+        plant_file: plant_file.map(|p| p.display().to_string()),
+        runs: vec![entry.clone()],
+        surgery: surgery.clone(),
     };
-    let json = report_json(
-        vec![entry.clone()],
-        surgery.as_ref(),
-        serde_json::to_value(&header).unwrap_or_default(),
-    );
     let mut top = format!("# pum-bridge run: {title}\n\n");
     top.push_str(&provenance_section(
         &provenance,
@@ -343,7 +335,7 @@ pub fn run_to_folder(
         plant_file,
     ));
     top.push_str(&markdown.replacen(&format!("## {title}\n\n"), "", 1));
-    if let Err(e) = write_json(&folder.report_json(), &json) {
+    if let Err(e) = write_json(&folder.report_json(), &report) {
         problems.push(format!("report.json: {e}"));
     }
     if let Err(e) = write_markdown(&folder.report_md(), &top) {

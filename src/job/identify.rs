@@ -1,19 +1,19 @@
 //! `identify` into its run folder: the open-loop plan run through the cycle like any run
-//! ([`super::job::run_to_folder`]: trace.csv, can.log, serial.log, report.md, report.json), then
+//! ([`super::run_to_folder`]: trace.csv, can.log, serial.log, report.md, report.json), then
 //! the trace read back and identified (`crate::identify`), and beside the run's files:
 //! `plant.toml` (the model, in the mock's profile schema), `identify.json`, the identification
 //! section of `report.md`, and the plots of Fig. 4 and Fig. 5.
 
 use std::path::PathBuf;
 
-use super::job::{JobError, JobOutcome, Output, run_to_folder};
-use super::{MotionKind, RunResult, RunSpec};
+use super::{JobError, JobOutcome, Output, run_to_folder};
 use crate::identify::{Identification, IdentifyError, Phase, Recording, identify};
 use crate::record::{SampleStatus, TraceColumns};
 use crate::report::identify_plots::write_identify_plots;
 use crate::report::identify_report::{
     IdentifyFailureJson, IdentifyJson, IdentifyRunJson, identify_section,
 };
+use crate::runtime::{MotionKind, RunResult, RunSpec};
 
 /// The plant file's name in the run folder.
 pub const PLANT_FILE: &str = "plant.toml";

@@ -36,7 +36,7 @@ pub const HELD_FLAG_FRACTION: f64 = 0.01;
 pub const EXIT_NOT_WELL_BEHAVED: u8 = 3;
 
 /// The flags of one run.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, schemars::JsonSchema)]
 pub struct Verdict {
     /// The drive sat at its limit too long.
     pub saturated: bool,
