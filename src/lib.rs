@@ -17,4 +17,5 @@ pub mod runtime;
 pub mod serial_port;
 pub mod sim;
 pub mod soak;
+pub mod stop_reason;
 pub mod surgery;

@@ -44,7 +44,6 @@ use super::trace_csv::{TracePrecision, write_header, write_row};
 use super::{CycleRecord, RecordError, RunFolder};
 use crate::can::{CanLogEntry, CandumpClock, write_candump};
 use crate::gcs::{Direction, SerialLogEntry, TranscriptLines, write_serial_line};
-use crate::runtime::run_settings::RunSettings;
 use crate::surgery::{Procedure, SequencerEvent, Then};
 
 /// Sizes and names of a recorder.
@@ -683,7 +682,7 @@ impl Worker {
 struct RunMessage<'a> {
     title: &'a str,
     #[serde(flatten)]
-    settings: &'a RunSettings,
+    settings: &'a serde_json::Value,
 }
 
 #[cfg(test)]

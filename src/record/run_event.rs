@@ -9,8 +9,7 @@
 use std::time::Instant;
 
 use super::messages::EventLevel;
-use crate::runtime::StopReason;
-use crate::runtime::run_settings::RunSettings;
+use crate::stop_reason::StopReason;
 use crate::surgery::SequencerEvent;
 
 /// One event of a run.
@@ -41,12 +40,13 @@ pub enum RunEvent {
         /// What.
         event: SequencerEvent,
     },
-    /// The run's settings (`/run`), once, before the motion.
+    /// The run's settings (`/run`), once, before the motion: `runtime::run_settings`'s, as
+    /// the setup serialized them (the recorder writes them as they are).
     Settings {
         /// When.
         at: Instant,
-        /// What.
-        settings: Box<RunSettings>,
+        /// What (a JSON object).
+        settings: Box<serde_json::Value>,
     },
     /// A line from outside the cycle: the abort line, "could not start", the end of the run.
     Line {

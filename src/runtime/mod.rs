@@ -7,7 +7,7 @@
 //! - [`MotionRun::run_cycle`] (in [`cycle`]): one cycle, top to bottom, allocation-free.
 //! - [`Pace`]: `realtime` (absolute deadlines, [`deadline::DeadlineClock`]) or `free` (a
 //!   lockstep mock: the next SYNC as soon as the drive is handed over).
-//! - [`StopReason`] ([`stop_reason`]): why a run stopped, and how many cycles each fault takes to
+//! - [`StopReason`] (`crate::stop_reason`): why a run stopped, and how many cycles each fault takes to
 //!   stop the motor; [`sample_guard`]: the hold-once rule, fault flags, the position window;
 //!   [`stuck_encoder`]: an encoder whose counts stand still under a drive that moves the slider;
 //!   [`track_end`]: how a `track` run ends (at rest, back at its start, then 0 V).
@@ -33,12 +33,12 @@ pub mod sample_guard;
 pub mod session;
 pub mod setup;
 pub mod shutdown;
-pub mod stop_reason;
 pub mod stuck_encoder;
 pub mod timing;
 pub mod timing_figures;
 pub mod track_end;
 
+pub use crate::stop_reason::StopReason;
 pub use cycle::{Flow, MotionRun};
 pub use error::{FirstSamplesError, RuntimeError};
 pub use pace::{Pace, PaceMismatch, PaceRequest};
@@ -50,5 +50,4 @@ pub use run_spec::{
     SafetyConfig, TrackSpec, Wave,
 };
 pub use session::run;
-pub use stop_reason::StopReason;
 pub use timing_figures::RunTiming;

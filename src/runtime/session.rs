@@ -27,7 +27,9 @@ pub fn run(spec: &RunSpec, links: &RecorderLinks) -> Result<RunResult, RuntimeEr
         // `/run`: what runs, on what, how — once, before the first SYNC.
         let _ = links.events.try_send(RunEvent::Settings {
             at: std::time::Instant::now(),
-            settings: Box::new(RunSettings::new(spec, &context)),
+            settings: Box::new(
+                serde_json::to_value(RunSettings::new(spec, &context)).unwrap_or_default(),
+            ),
         });
         log::info!("motion begins");
         // A panic out of a cycle must not skip the stop: the motor goes to 0 the normal way

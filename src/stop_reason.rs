@@ -25,7 +25,7 @@
 //! that is gone (`serial line closed`) keeps the C-867's last open-loop output on the motor —
 //! the zero drive and `#24` cannot reach it. The shutdown then gets no answer to its `ERR?`
 //! after `SMO 1 0`, and the abort line says the stop is unconfirmed
-//! ([`RunResult::stop_confirmed`](super::RunResult::stop_confirmed)).
+//! ([`RunResult::stop_confirmed`](crate::runtime::RunResult::stop_confirmed)).
 
 use std::fmt;
 
@@ -66,7 +66,7 @@ pub enum StopReason {
         silent_ms: u64,
     },
     /// The encoder's counts stood still under a drive that must move the slider
-    /// ([`super::stuck_encoder`]): the encoder is stuck (or the slider is blocked).
+    /// (`runtime/stuck_encoder.rs`): the encoder is stuck (or the slider is blocked).
     EncoderStuck {
         /// Consecutive cycles the counts did not change.
         cycles: u32,
