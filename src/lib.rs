@@ -4,12 +4,14 @@
 pub mod can;
 pub mod cli;
 pub mod control;
+pub mod demo;
 pub mod gcs;
 pub mod identify;
 pub mod job;
 pub mod metrics;
 pub mod paper;
 pub mod plant;
+pub mod probe;
 pub mod record;
 pub mod reference;
 pub mod report;

@@ -10,6 +10,7 @@ use clap::{Parser, Subcommand};
 pub mod demo;
 pub mod guard;
 pub mod identify;
+pub mod link_args;
 pub mod live_args;
 pub mod paper;
 pub mod probe;

@@ -11,6 +11,7 @@ pub mod identify_report;
 pub mod markdown;
 pub mod overlay_figure;
 pub mod plot;
+pub mod procedure_check;
 pub mod run_plots;
 pub mod run_report;
 pub mod surgery_figure;

@@ -58,6 +58,33 @@ impl OfflineRig {
         self.membrane = membrane;
         self
     }
+
+    /// The rig of `surgery --check --simulate`: [`vta`](Self::vta) from `start_mm` with
+    /// `membrane`; given a plant (a plant file's simulation profile and nominal model), the
+    /// stage runs that plant and the law is built on that model.
+    pub fn for_check(
+        start_mm: f64,
+        membrane: MembraneParams,
+        plant: Option<(PlantProfile, crate::control::NominalPlant)>,
+    ) -> Self {
+        let base = Self::vta();
+        let (profile, controller) = match plant {
+            Some((profile, nominal)) => (
+                profile,
+                ControllerConfig {
+                    plant: nominal,
+                    ..base.controller
+                },
+            ),
+            None => (base.profile.clone(), base.controller),
+        };
+        OfflineRig {
+            start_mm,
+            profile,
+            controller,
+            ..base.with_membrane(Some(membrane))
+        }
+    }
 }
 
 /// One sample of an offline run.
