@@ -5,8 +5,8 @@
 
 use pum_bridge::control::SamplePeriod;
 use pum_bridge::surgery::{
-    AbortAction, Condition, MoveTarget, Pace, Problem, Procedure, RetractTarget, Scope, Sequencer,
-    SequencerError, StepKind, Then,
+    AbortAction, Condition, MoveTarget, Problem, Procedure, RetractPace, RetractTarget, Scope,
+    Sequencer, SequencerError, StepKind, Then,
 };
 
 const DEFAULT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/scripts/vta-surgery.toml");
@@ -146,7 +146,7 @@ fn the_default_file_holds_the_procedure_it_documents() {
         panic!("step 5 is not a retract");
     };
     assert_eq!(r.target, RetractTarget::Start);
-    assert_eq!(r.pace, Pace::Velocity { velocity_mm_s: 2.0 });
+    assert_eq!(r.pace, RetractPace::Velocity { velocity_mm_s: 2.0 });
     assert_eq!(
         p.on_abort.actions,
         [

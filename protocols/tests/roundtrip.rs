@@ -11,11 +11,11 @@ use pum_protocols::candump::{self, Timestamp};
 use pum_protocols::embedded_can::{ExtendedId, Frame, Id, StandardId};
 use pum_protocols::gcs::reply::{self, Shortest};
 use pum_protocols::gcs::{
-    AnswerAssembler, Axes, Axis, Command, CommandError, CommandLevel, CommandSplitter, GcsArray,
-    HelpEntry, Idn, InterfaceSetting, MAX_AXES, MotionMask, ParamSetting, ParamValue,
-    ParameterHelp, PerAxis, Readiness, Received, RecorderConfig, RecorderHelp, RecorderRead,
-    RecorderTrigger, SaveParameters, SingleByte, Status, StoreInterface, StoreParameters,
-    SyntaxVersion, Token, TriggerSetting, answer,
+    AnswerAssembler, Axes, Axis, Command, CommandError, CommandLevel, CommandSplitter,
+    DataRecorderConfig, GcsArray, HelpEntry, Idn, InterfaceSetting, MAX_AXES, MotionMask,
+    ParamSetting, ParamValue, ParameterHelp, PerAxis, Readiness, Received, RecorderHelp,
+    RecorderRead, RecorderTrigger, SaveParameters, SingleByte, Status, StoreInterface,
+    StoreParameters, SyntaxVersion, Token, TriggerSetting, answer,
 };
 use pum_protocols::slcan;
 
@@ -217,7 +217,7 @@ fn command() -> impl Strategy<Value = Command> {
         vec((any::<u32>(), axis(), any::<u32>()), 1..=MAX_AXES).prop_map(|v| {
             Command::Drc(
                 v.into_iter()
-                    .map(|(table, source, option)| RecorderConfig {
+                    .map(|(table, source, option)| DataRecorderConfig {
                         table,
                         source,
                         option,

@@ -30,7 +30,7 @@ use self::tables::{comparison_table, demo_spec, markdown_table};
 use crate::control::{Adaptation, DelaySamples, GainSet, LawKind};
 use crate::job::{JobOutcome, Output, run_to_folder};
 use crate::paper::full_stack::{self, StackDone};
-use crate::paper::{PaperOptions, RunSpec as PaperCell, Wave as PaperWave, published};
+use crate::paper::{PaperCell, PaperOptions, PaperWave, published};
 use crate::plant::PlantFile;
 use crate::record::{LiveFeed, RunFolder};
 use crate::report::markdown::surgery_section;

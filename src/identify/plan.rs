@@ -225,14 +225,14 @@ impl IdentifyPlan {
     }
 
     /// The steps of the plan, in order (allocates; before the motion).
-    pub fn steps(&self) -> Vec<Step> {
-        let mut steps = vec![Step::Hold {
+    pub fn steps(&self) -> Vec<PlanStep> {
+        let mut steps = vec![PlanStep::Hold {
             phase: Phase::Settle,
             cycles: self.samples(SETTLE_S),
         }];
         let half = |f: f64| self.samples(0.5 / f);
         // Each segment starts at rest, so that its simulation starts from a known state.
-        steps.push(Step::Hold {
+        steps.push(PlanStep::Hold {
             phase: Phase::Rest,
             cycles: self.samples(REST_S),
         });
@@ -240,7 +240,7 @@ impl IdentifyPlan {
         for &f in &self.square_frequencies_hz {
             for _ in 0..2 * self.square_periods {
                 let level = SQUARE_LEVELS[(i as usize / 2) % SQUARE_LEVELS.len()];
-                steps.push(Step::Pulse {
+                steps.push(PlanStep::Pulse {
                     phase: Phase::Estimation,
                     volts: alternate(i, level * self.square_v),
                     cycles: half(f),
@@ -248,7 +248,7 @@ impl IdentifyPlan {
                 i += 1;
             }
         }
-        steps.push(Step::Hold {
+        steps.push(PlanStep::Hold {
             phase: Phase::Rest,
             cycles: self.samples(REST_S),
         });
@@ -260,7 +260,7 @@ impl IdentifyPlan {
             let length = lo + (hi - lo) * rng.unit();
             let (lo_v, hi_v) = VALIDATION_LEVELS;
             let level = lo_v + (hi_v - lo_v) * rng.unit();
-            steps.push(Step::Pulse {
+            steps.push(PlanStep::Pulse {
                 phase: Phase::Validation,
                 volts: alternate(j, level * self.square_v),
                 cycles: self.samples(length),
@@ -268,31 +268,31 @@ impl IdentifyPlan {
             t += length;
             j += 1;
         }
-        steps.push(Step::Centre {
+        steps.push(PlanStep::Centre {
             volts: 0.5 * self.square_v,
             max_cycles: self.samples(CENTRE_TIMEOUT_S),
         });
-        steps.push(Step::Hold {
+        steps.push(PlanStep::Hold {
             phase: Phase::Rest,
             cycles: self.samples(REST_S),
         });
         for &amplitude in &self.sweep_amplitudes_v {
             for (direction, history) in [(1.0, -1.0), (1.0, 1.0), (-1.0, 1.0), (-1.0, -1.0)] {
-                steps.push(Step::Pulse {
+                steps.push(PlanStep::Pulse {
                     phase: Phase::PreMove,
                     volts: history * self.square_v,
                     cycles: self.samples(PRE_MOVE_S),
                 });
-                steps.push(Step::Hold {
+                steps.push(PlanStep::Hold {
                     phase: Phase::Rest,
                     cycles: self.samples(REST_S),
                 });
-                steps.push(Step::Ramp {
+                steps.push(PlanStep::Ramp {
                     peak_v: direction * amplitude,
                     cycles: self.samples(self.sweep_ramp_s),
                     travel_mm: self.sweep_travel_mm,
                 });
-                steps.push(Step::Hold {
+                steps.push(PlanStep::Hold {
                     phase: Phase::Rest,
                     cycles: self.samples(REST_S),
                 });
@@ -303,7 +303,7 @@ impl IdentifyPlan {
 
     /// The longest the plan can take, in cycles (every step to its full length).
     pub fn max_cycles(&self) -> u64 {
-        self.steps().iter().map(Step::max_cycles).sum()
+        self.steps().iter().map(PlanStep::max_cycles).sum()
     }
 }
 
@@ -313,7 +313,7 @@ fn alternate(i: u32, volts: f64) -> f64 {
 
 /// One step of the plan.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Step {
+pub enum PlanStep {
     /// 0 V for `cycles`.
     Hold {
         /// Its phase.
@@ -357,23 +357,23 @@ pub enum Step {
     },
 }
 
-impl Step {
+impl PlanStep {
     fn max_cycles(&self) -> u64 {
         match *self {
-            Step::Hold { cycles, .. }
-            | Step::Pulse { cycles, .. }
-            | Step::Ramp { cycles, .. }
-            | Step::Sine { cycles, .. } => cycles,
-            Step::Centre { max_cycles, .. } => max_cycles,
+            PlanStep::Hold { cycles, .. }
+            | PlanStep::Pulse { cycles, .. }
+            | PlanStep::Ramp { cycles, .. }
+            | PlanStep::Sine { cycles, .. } => cycles,
+            PlanStep::Centre { max_cycles, .. } => max_cycles,
         }
     }
 
     fn phase(&self) -> Phase {
         match *self {
-            Step::Hold { phase, .. } | Step::Pulse { phase, .. } => phase,
-            Step::Centre { .. } => Phase::Centre,
-            Step::Ramp { .. } => Phase::Sweep,
-            Step::Sine { .. } => Phase::OpenLoop,
+            PlanStep::Hold { phase, .. } | PlanStep::Pulse { phase, .. } => phase,
+            PlanStep::Centre { .. } => Phase::Centre,
+            PlanStep::Ramp { .. } => Phase::Sweep,
+            PlanStep::Sine { .. } => Phase::OpenLoop,
         }
     }
 }
@@ -393,7 +393,7 @@ pub struct Drive {
 /// allocate.
 #[derive(Debug, Clone)]
 pub struct OpenLoopDrive {
-    steps: Vec<Step>,
+    steps: Vec<PlanStep>,
     centre_mm: f64,
     window_mm: f64,
     step: usize,
@@ -452,7 +452,7 @@ impl OpenLoopDrive {
             }
         }
         Ok(Self {
-            steps: vec![Step::Sine {
+            steps: vec![PlanStep::Sine {
                 drive,
                 period_s,
                 cycles,
@@ -503,12 +503,12 @@ impl OpenLoopDrive {
             }
             let offset = position_mm - self.centre_mm;
             let drive = match step {
-                Step::Hold { phase, .. } => Drive {
+                PlanStep::Hold { phase, .. } => Drive {
                     volts: 0.0,
                     phase,
                     guarded: false,
                 },
-                Step::Pulse { phase, volts, .. } => {
+                PlanStep::Pulse { phase, volts, .. } => {
                     let planned = volts * self.flip;
                     let mut guarded = false;
                     if offset * planned > 0.0 && offset.abs() > self.window_mm {
@@ -522,14 +522,14 @@ impl OpenLoopDrive {
                         guarded,
                     }
                 }
-                Step::Sine {
+                PlanStep::Sine {
                     drive, period_s, ..
                 } => Drive {
                     volts: drive.volts_at(self.in_step as f64 * period_s),
                     phase: Phase::OpenLoop,
                     guarded: false,
                 },
-                Step::Centre { volts, .. } => {
+                PlanStep::Centre { volts, .. } => {
                     if offset.abs() <= CENTRE_TOLERANCE_MM {
                         self.advance();
                         continue;
@@ -540,7 +540,7 @@ impl OpenLoopDrive {
                         guarded: false,
                     }
                 }
-                Step::Ramp {
+                PlanStep::Ramp {
                     peak_v,
                     cycles,
                     travel_mm,
@@ -608,7 +608,7 @@ mod tests {
         assert_eq!(
             steps
                 .iter()
-                .filter(|s| matches!(s, Step::Ramp { .. }))
+                .filter(|s| matches!(s, PlanStep::Ramp { .. }))
                 .count(),
             12
         );

@@ -19,7 +19,7 @@ use serde::Serialize;
 use crate::control::{Adaptation, ControllerConfig, ItsmaibcGains, LawKind};
 use crate::sim::{SimError, SimResult, SimRun, simulate};
 
-use super::experiment::{RunSpec, Wave};
+use super::experiment::{PaperCell, PaperWave};
 use super::published::PAPER_FIXED_SWITCHING_GAIN;
 use super::{PaperOptions, parallel::parallel_map};
 
@@ -155,8 +155,8 @@ pub struct AdaptiveLawComparison {
 /// The simulated run of ITSMAIBC with `adaptation` under `options` (gains, delay, compensation,
 /// quantisation, plant), 5 Hz, 2 mm.
 pub fn adaptive_sim_run(options: &PaperOptions, adaptation: Adaptation) -> SimRun {
-    let spec = RunSpec {
-        wave: Wave::Sine,
+    let spec = PaperCell {
+        wave: PaperWave::Sine,
         frequency_hz: ADAPTIVE_FREQUENCY_HZ,
         amplitude_mm: ADAPTIVE_AMPLITUDE_MM,
         law: LawKind::Itsmaibc,

@@ -3,14 +3,14 @@
 //! the amplitude, with the paper's ITSMAIBC range beside it ([`super::published::SWEEP_RANGES`]).
 //!
 //! Every point is one closed-loop run of the same kind as a cell of Tables 2 and 3
-//! ([`RunSpec::sim_run`]: the gains, delay, compensation, drive quantisation and plant of the
+//! ([`PaperCell::sim_run`]: the gains, delay, compensation, drive quantisation and plant of the
 //! options); only its figures are kept (52 traces of a long run would be ~0.5 GB).
 
 use crate::control::LawKind;
 use crate::metrics::RunMetrics;
 use crate::sim::{SimError, simulate};
 
-use super::experiment::{RunFlags, RunOutcome, RunSpec, Wave};
+use super::experiment::{PaperCell, PaperWave, RunFlags, RunOutcome};
 use super::{PaperOptions, parallel::parallel_map};
 
 /// The frequency of both sweeps (Hz).
@@ -25,8 +25,8 @@ pub const TRIANGLE_AMPLITUDES_MM: [f64; 5] = [0.5, 1.0, 1.5, 2.0, 2.5];
 /// One point of a sweep.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SweepPoint {
-    /// Wave, frequency, amplitude, law.
-    pub spec: RunSpec,
+    /// PaperWave, frequency, amplitude, law.
+    pub spec: PaperCell,
     /// The figures over the window; `None` if the run diverged (a truncated window is no
     /// result) or ended before its window.
     pub metrics: Option<RunMetrics>,
@@ -39,16 +39,16 @@ pub struct SweepPoint {
 }
 
 /// Both sweeps' runs: sine then triangle, by amplitude, the laws in table order.
-pub fn sweep_specs() -> Vec<RunSpec> {
+pub fn sweep_specs() -> Vec<PaperCell> {
     let waves = [
-        (Wave::Sine, &SINE_AMPLITUDES_MM[..]),
-        (Wave::Triangle, &TRIANGLE_AMPLITUDES_MM[..]),
+        (PaperWave::Sine, &SINE_AMPLITUDES_MM[..]),
+        (PaperWave::Triangle, &TRIANGLE_AMPLITUDES_MM[..]),
     ];
     let mut specs = Vec::new();
     for (wave, amplitudes) in waves {
         for &amplitude_mm in amplitudes {
             for law in LawKind::ALL {
-                specs.push(RunSpec {
+                specs.push(PaperCell {
                     wave,
                     frequency_hz: SWEEP_FREQUENCY_HZ,
                     amplitude_mm,
@@ -62,7 +62,7 @@ pub fn sweep_specs() -> Vec<RunSpec> {
 
 /// Runs both sweeps under `options` (its amplitude is not used: each point has its own), in
 /// parallel.
-pub fn run_sweeps(options: &PaperOptions) -> Result<Vec<SweepPoint>, (RunSpec, SimError)> {
+pub fn run_sweeps(options: &PaperOptions) -> Result<Vec<SweepPoint>, (PaperCell, SimError)> {
     let specs = sweep_specs();
     let results = parallel_map(&specs, |spec| {
         let run = spec.sim_run(options);
@@ -89,7 +89,7 @@ pub fn run_sweeps(options: &PaperOptions) -> Result<Vec<SweepPoint>, (RunSpec, S
 }
 
 /// The points of one wave and law, by amplitude.
-pub fn line_of(points: &[SweepPoint], wave: Wave, law: LawKind) -> Vec<&SweepPoint> {
+pub fn line_of(points: &[SweepPoint], wave: PaperWave, law: LawKind) -> Vec<&SweepPoint> {
     points
         .iter()
         .filter(|p| p.spec.wave == wave && p.spec.law == law)
@@ -104,7 +104,7 @@ mod tests {
     fn eight_sine_and_five_triangle_amplitudes_for_every_law() {
         let specs = sweep_specs();
         assert_eq!(specs.len(), (8 + 5) * 4);
-        for wave in Wave::ALL {
+        for wave in PaperWave::ALL {
             let amplitudes: Vec<f64> = specs
                 .iter()
                 .filter(|s| s.wave == wave && s.law == LawKind::Itsmaibc)
@@ -114,7 +114,7 @@ mod tests {
             assert_eq!(amplitudes[0], 0.5);
             assert!(amplitudes.windows(2).all(|w| w[1] - w[0] <= 0.5 + 1e-12));
             let last = *amplitudes.last().unwrap();
-            assert_eq!(last, if wave == Wave::Sine { 4.0 } else { 2.5 });
+            assert_eq!(last, if wave == PaperWave::Sine { 4.0 } else { 2.5 });
         }
         assert!(specs.iter().all(|s| s.frequency_hz == 5.0));
     }

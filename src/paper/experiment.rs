@@ -16,35 +16,35 @@ pub use crate::metrics::verdict::{CHATTER_FLAG_V_PER_SAMPLE, SATURATED_FLAG_FRAC
 
 /// The two test waves.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum Wave {
+pub enum PaperWave {
     /// Continuous: Sec. 5.1, Table 2.
     Sine,
     /// Discontinuous derivative: Sec. 5.2, Table 3.
     Triangle,
 }
 
-impl Wave {
+impl PaperWave {
     /// Both, in table order.
-    pub const ALL: [Wave; 2] = [Wave::Sine, Wave::Triangle];
+    pub const ALL: [PaperWave; 2] = [PaperWave::Sine, PaperWave::Triangle];
 
     /// `sine` or `triangle` (JSON, file names).
     pub fn name(self) -> &'static str {
         match self {
-            Wave::Sine => "sine",
-            Wave::Triangle => "triangle",
+            PaperWave::Sine => "sine",
+            PaperWave::Triangle => "triangle",
         }
     }
 
     /// The reference: A sin 2πft or the triangle of the same phase, starting at 0 going up.
     pub fn reference(self, amplitude_mm: f64, frequency_hz: f64) -> Reference {
         match self {
-            Wave::Sine => Sine::new(amplitude_mm, frequency_hz).into(),
-            Wave::Triangle => Triangle::new(amplitude_mm, frequency_hz).into(),
+            PaperWave::Sine => Sine::new(amplitude_mm, frequency_hz).into(),
+            PaperWave::Triangle => Triangle::new(amplitude_mm, frequency_hz).into(),
         }
     }
 }
 
-impl fmt::Display for Wave {
+impl fmt::Display for PaperWave {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(self.name())
     }
@@ -52,9 +52,9 @@ impl fmt::Display for Wave {
 
 /// One cell of the tables: which wave, frequency, amplitude and law.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct RunSpec {
+pub struct PaperCell {
     /// The wave.
-    pub wave: Wave,
+    pub wave: PaperWave,
     /// Its frequency (Hz).
     pub frequency_hz: f64,
     /// Its amplitude, peak deviation from 0 (mm).
@@ -63,14 +63,14 @@ pub struct RunSpec {
     pub law: LawKind,
 }
 
-impl RunSpec {
+impl PaperCell {
     /// The 24 runs of Tables 2 and 3 at `amplitude_mm`: wave × frequency × law.
-    pub fn paper_set(amplitude_mm: f64) -> Vec<RunSpec> {
+    pub fn paper_set(amplitude_mm: f64) -> Vec<PaperCell> {
         let mut specs = Vec::with_capacity(24);
-        for wave in Wave::ALL {
+        for wave in PaperWave::ALL {
             for frequency_hz in FREQUENCIES_HZ {
                 for law in LawKind::ALL {
-                    specs.push(RunSpec {
+                    specs.push(PaperCell {
                         wave,
                         frequency_hz,
                         amplitude_mm,
@@ -138,7 +138,7 @@ impl RunFlags {
 #[derive(Debug, Clone)]
 pub struct RunOutcome {
     /// What ran.
-    pub spec: RunSpec,
+    pub spec: PaperCell,
     /// The run as simulated.
     pub run: SimRun,
     /// Its trace and figures.

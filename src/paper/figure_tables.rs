@@ -10,7 +10,7 @@ use super::adaptive_law::{ADAPTIVE_AMPLITUDE_MM, ADAPTIVE_FREQUENCY_HZ, Adaptive
 use super::amplitude_sweep::{SINE_AMPLITUDES_MM, SWEEP_FREQUENCY_HZ, TRIANGLE_AMPLITUDES_MM};
 use super::open_loop_friction::{FRICTION_FREQUENCY_HZ, STILL_SAMPLES};
 use super::published::{PAPER_SURGERY_E_MAX_MM, PAPER_SURGERY_E_RMS_MM, sweep_range};
-use super::{PaperReport, Wave};
+use super::{PaperReport, PaperWave};
 
 fn volts(v: Option<f64>) -> String {
     v.map_or_else(|| "—".to_owned(), |v| format!("{v:+.3}"))
@@ -161,8 +161,8 @@ fn adaptive(out: &mut String, report: &PaperReport) {
 
 fn sweeps(out: &mut String, report: &PaperReport) {
     for (wave, amplitudes, figure) in [
-        (Wave::Sine, &SINE_AMPLITUDES_MM[..], 12),
-        (Wave::Triangle, &TRIANGLE_AMPLITUDES_MM[..], 16),
+        (PaperWave::Sine, &SINE_AMPLITUDES_MM[..], 12),
+        (PaperWave::Triangle, &TRIANGLE_AMPLITUDES_MM[..], 16),
     ] {
         let range = sweep_range(wave);
         let _ = writeln!(

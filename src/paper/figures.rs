@@ -26,7 +26,7 @@ use crate::surgery::offline::OfflineRun;
 use super::amplitude_sweep::{SWEEP_FREQUENCY_HZ, SweepPoint, line_of};
 use super::open_loop_friction::OpenLoopFriction;
 use super::published::sweep_range;
-use super::{FREQUENCIES_HZ, PaperError, PaperReport, Wave, parallel::parallel_map};
+use super::{FREQUENCIES_HZ, PaperError, PaperReport, PaperWave, parallel::parallel_map};
 
 /// The periods of the experiment's end the overlays and the adaptive figure show.
 pub const DETAIL_PERIODS: f64 = 2.0;
@@ -111,18 +111,18 @@ pub struct NamedFigure {
 }
 
 /// The paper's figure number of the overlay of `wave` at `frequency_hz`.
-pub fn overlay_figure_number(wave: Wave, frequency_hz: f64) -> Option<u32> {
+pub fn overlay_figure_number(wave: PaperWave, frequency_hz: f64) -> Option<u32> {
     let i = FREQUENCIES_HZ.iter().position(|&f| f == frequency_hz)? as u32;
     Some(match wave {
-        Wave::Sine => 8 + i,
-        Wave::Triangle => 13 + i,
+        PaperWave::Sine => 8 + i,
+        PaperWave::Triangle => 13 + i,
     })
 }
 
 /// The four laws overlaid on `wave` at `frequency_hz`, ±`amplitude_mm`; `source` says where the
 /// traces come from ("simulation on m663, stable gains").
 pub fn overlay(
-    wave: Wave,
+    wave: PaperWave,
     frequency_hz: f64,
     amplitude_mm: f64,
     runs: &[(LawKind, &Columns)],
@@ -158,7 +158,7 @@ pub fn overlay(
 
 /// The sweep figures of `points` (one per wave present), `source` as for [`overlay`].
 pub fn sweeps(points: &[SweepPoint], source: &str) -> Vec<NamedFigure> {
-    Wave::ALL
+    PaperWave::ALL
         .iter()
         .filter(|&&w| points.iter().any(|p| p.spec.wave == w))
         .map(|&wave| {
@@ -323,7 +323,7 @@ pub fn paper_figures(report: &PaperReport) -> Vec<NamedFigure> {
     let o = &report.options;
     let source = format!("simulation on {}, {} gains", o.plant.name(), o.gains);
     let mut figures = Vec::new();
-    for wave in Wave::ALL {
+    for wave in PaperWave::ALL {
         for f in FREQUENCIES_HZ {
             let columns: Vec<(LawKind, Columns)> = LawKind::ALL
                 .iter()

@@ -30,7 +30,7 @@ use super::adaptive_law::{
 use super::amplitude_sweep::{
     SINE_AMPLITUDES_MM, SWEEP_FREQUENCY_HZ, SweepPoint, TRIANGLE_AMPLITUDES_MM,
 };
-use super::experiment::{RunFlags, RunSpec, Wave};
+use super::experiment::{PaperCell, PaperWave, RunFlags};
 use super::figures::{self, Columns, NamedFigure};
 use super::open_loop_friction::{
     FRICTION_AMPLITUDES_V, FRICTION_DURATION_S, FRICTION_FREQUENCY_HZ, OpenLoopFriction,
@@ -50,7 +50,7 @@ pub const OPEN_LOOP_WINDOW_MM: f64 = 5.0;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum StackRunKind {
     /// A point of Fig. 12 or 16.
-    Sweep(RunSpec),
+    Sweep(PaperCell),
     /// One side of Fig. 7.
     Adaptive(Adaptation),
     /// One amplitude of Fig. 5.
@@ -96,10 +96,10 @@ fn in_stage_coordinates(
     }
 }
 
-fn track_wave(wave: Wave) -> TrackWave {
+fn track_wave(wave: PaperWave) -> TrackWave {
     match wave {
-        Wave::Sine => TrackWave::Sine,
-        Wave::Triangle => TrackWave::Triangle,
+        PaperWave::Sine => TrackWave::Sine,
+        PaperWave::Triangle => TrackWave::Triangle,
     }
 }
 
@@ -111,7 +111,7 @@ pub const ADAPTIVE_CELL_STEM: &str = "sine_5hz_itsmaibc";
 /// tests (ITSMAIBC at 1 and 2 mm per sweep, two friction amplitudes).
 pub fn extra_runs(
     options: &PaperOptions,
-    cells: &[RunSpec],
+    cells: &[PaperCell],
     start_mm: f64,
     quick: bool,
 ) -> Vec<StackRun> {
@@ -120,12 +120,15 @@ pub fn extra_runs(
         duration_s: SWEEP_STACK_DURATION_S.min(options.duration_s),
         ..options.clone()
     };
-    let waves: [(Wave, &[f64]); 2] = if quick {
-        [(Wave::Sine, &[1.0, 2.0]), (Wave::Triangle, &[1.0, 2.0])]
+    let waves: [(PaperWave, &[f64]); 2] = if quick {
+        [
+            (PaperWave::Sine, &[1.0, 2.0]),
+            (PaperWave::Triangle, &[1.0, 2.0]),
+        ]
     } else {
         [
-            (Wave::Sine, &SINE_AMPLITUDES_MM),
-            (Wave::Triangle, &TRIANGLE_AMPLITUDES_MM),
+            (PaperWave::Sine, &SINE_AMPLITUDES_MM),
+            (PaperWave::Triangle, &TRIANGLE_AMPLITUDES_MM),
         ]
     };
     let laws: &[LawKind] = if quick {
@@ -136,7 +139,7 @@ pub fn extra_runs(
     for (wave, amplitudes) in waves {
         for &amplitude_mm in amplitudes {
             for &law in laws {
-                let spec = RunSpec {
+                let spec = PaperCell {
                     wave,
                     frequency_hz: SWEEP_FREQUENCY_HZ,
                     amplitude_mm,
@@ -286,7 +289,7 @@ fn link(stem: &str) -> String {
 /// ("full stack, lockstep mock").
 pub fn summary(
     dir: &Path,
-    cells: &[(RunSpec, &JobOutcome)],
+    cells: &[(PaperCell, &JobOutcome)],
     extra: &[StackDone],
     surgery: Option<(&JobOutcome, &Procedure)>,
     options: &PaperOptions,
@@ -297,7 +300,7 @@ pub fn summary(
     let source = format!("{source}, {} gains", options.gains);
 
     // The overlays: one per wave and frequency among the cells.
-    for wave in Wave::ALL {
+    for wave in PaperWave::ALL {
         for f in FREQUENCIES_HZ {
             let columns: Vec<(LawKind, Columns)> = LawKind::ALL
                 .iter()
@@ -464,7 +467,7 @@ pub fn summary(
 }
 
 fn sweep_tables(out: &mut String, points: &[(SweepPoint, &StackDone)]) {
-    for wave in Wave::ALL {
+    for wave in PaperWave::ALL {
         let of_wave: Vec<&(SweepPoint, &StackDone)> =
             points.iter().filter(|(p, _)| p.spec.wave == wave).collect();
         if of_wave.is_empty() {

@@ -14,7 +14,7 @@ use crate::surgery::{Outcome, PhaseReport};
 use super::adaptive_law::{ADAPTIVE_AMPLITUDE_MM, ADAPTIVE_FREQUENCY_HZ, AdaptiveRun};
 use super::open_loop_friction::{FRICTION_DURATION_S, STILL_SAMPLES};
 use super::published::{self, PAPER_SURGERY_E_MAX_MM, PAPER_SURGERY_E_RMS_MM};
-use super::{FREQUENCIES_HZ, PaperReport, RunOutcome, SweepPoint, Wave};
+use super::{FREQUENCIES_HZ, PaperReport, PaperWave, RunOutcome, SweepPoint};
 
 /// The whole report.
 #[derive(Debug, Serialize)]
@@ -417,7 +417,7 @@ pub fn to_json(report: &PaperReport) -> PaperJson {
             fixed_gain_20: adaptive_json(&report.adaptive_law.fixed),
         },
         amplitude_sweeps: report.amplitude_sweeps.iter().map(sweep_json).collect(),
-        amplitude_sweep_paper_ranges: Wave::ALL
+        amplitude_sweep_paper_ranges: PaperWave::ALL
             .iter()
             .map(|&w| {
                 let r = published::sweep_range(w);

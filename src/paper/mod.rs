@@ -46,7 +46,7 @@ use std::time::Instant;
 pub use adaptive_law::{AdaptiveLawComparison, AdaptiveRun, ChatterFigures};
 pub use amplitude_sweep::SweepPoint;
 pub use convergence::{ConvergenceResult, finite_time_bound_s, run_convergence};
-pub use experiment::{RunFlags, RunOutcome, RunSpec, Wave};
+pub use experiment::{PaperCell, PaperWave, RunFlags, RunOutcome};
 pub use open_loop_friction::{FrictionPoint, OpenLoopFriction};
 pub use published::{FREQUENCIES_HZ, PublishedErrors, published};
 pub use surgery::SurgeryExperiment;
@@ -191,7 +191,7 @@ pub struct TriangleBounds {
 pub struct PaperReport {
     /// How it ran.
     pub options: PaperOptions,
-    /// The 24 cells, in [`RunSpec::paper_set`] order.
+    /// The 24 cells, in [`PaperCell::paper_set`] order.
     pub runs: Vec<RunOutcome>,
     /// The convergence test, one per e₀.
     pub convergence: Vec<ConvergenceResult>,
@@ -213,7 +213,7 @@ impl PaperReport {
     /// The cell for `wave`, `frequency_hz`, `law`.
     pub fn run(
         &self,
-        wave: Wave,
+        wave: PaperWave,
         frequency_hz: f64,
         law: crate::control::LawKind,
     ) -> Option<&RunOutcome> {
@@ -228,7 +228,7 @@ impl PaperReport {
 pub fn run_paper(options: &PaperOptions) -> Result<PaperReport, PaperError> {
     options.validate()?;
     let started = Instant::now();
-    let specs = RunSpec::paper_set(options.amplitude_mm);
+    let specs = PaperCell::paper_set(options.amplitude_mm);
     let results = parallel::parallel_map(&specs, |spec| {
         let run = spec.sim_run(options);
         simulate(&run).map(|result| (run, result))

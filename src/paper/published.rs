@@ -11,7 +11,7 @@
 
 use crate::control::LawKind;
 
-use super::Wave;
+use super::PaperWave;
 
 /// The frequencies of both tables (Hz), in column order.
 pub const FREQUENCIES_HZ: [f64; 3] = [1.0, 5.0, 10.0];
@@ -35,7 +35,7 @@ pub struct SweepRange {
 }
 
 /// Figs. 12 (5 Hz sine, 0.5–4 mm) and 16 (5 Hz triangle, 0.5–2.5 mm): the range of ITSMAIBC's
-/// e_rms over the amplitudes, in [`Wave::ALL`] order. Their 2 mm points agree with Tables 2 and 3
+/// e_rms over the amplitudes, in [`PaperWave::ALL`] order. Their 2 mm points agree with Tables 2 and 3
 /// (0.0033 and 0.0072 mm lie inside).
 pub const SWEEP_RANGES: [SweepRange; 2] = [
     SweepRange {
@@ -51,10 +51,10 @@ pub const SWEEP_RANGES: [SweepRange; 2] = [
 ];
 
 /// The published ITSMAIBC e_rms range of the sweep of `wave`.
-pub fn sweep_range(wave: Wave) -> SweepRange {
+pub fn sweep_range(wave: PaperWave) -> SweepRange {
     match wave {
-        Wave::Sine => SWEEP_RANGES[0],
-        Wave::Triangle => SWEEP_RANGES[1],
+        PaperWave::Sine => SWEEP_RANGES[0],
+        PaperWave::Triangle => SWEEP_RANGES[1],
     }
 }
 
@@ -107,12 +107,12 @@ const TABLE3: [[PublishedErrors; 3]; 4] = [
 ];
 
 /// The paper's figures for `law` on `wave` at `frequency_hz` (one of 1, 5, 10 Hz), if published.
-pub fn published(wave: Wave, law: LawKind, frequency_hz: f64) -> Option<PublishedErrors> {
+pub fn published(wave: PaperWave, law: LawKind, frequency_hz: f64) -> Option<PublishedErrors> {
     let column = FREQUENCIES_HZ.iter().position(|&f| f == frequency_hz)?;
     let row = LawKind::ALL.iter().position(|&l| l == law)?;
     let table = match wave {
-        Wave::Sine => &TABLE2,
-        Wave::Triangle => &TABLE3,
+        PaperWave::Sine => &TABLE2,
+        PaperWave::Triangle => &TABLE3,
     };
     Some(table[row][column])
 }
@@ -124,37 +124,37 @@ mod tests {
     #[test]
     fn spot_checks_against_the_text() {
         // Sec. 5.1: ITSMAIBC 1 Hz sine e_rms 0.0012, e_max 0.0055; 10 Hz 0.0127 / 0.0266.
-        let p = published(Wave::Sine, LawKind::Itsmaibc, 1.0).unwrap();
+        let p = published(PaperWave::Sine, LawKind::Itsmaibc, 1.0).unwrap();
         assert_eq!((p.e_rms_mm, p.e_max_mm), (0.0012, 0.0055));
-        let p = published(Wave::Sine, LawKind::Itsmaibc, 10.0).unwrap();
+        let p = published(PaperWave::Sine, LawKind::Itsmaibc, 10.0).unwrap();
         assert_eq!((p.e_rms_mm, p.e_max_mm), (0.0127, 0.0266));
         // Sec. 5.2: at 5 Hz e_rms 0.0273, 0.0285, 0.0072 and e_max 0.0919, 0.0993, 0.0370 for
         // AIBC + ESO, PIDSMC + ESO, ITSMAIBC; 1 Hz ITSMAIBC e_max 0.0103; 10 Hz 0.0495 / 0.1406.
         let five: Vec<_> = [LawKind::AibcEso, LawKind::PidsmcEso, LawKind::Itsmaibc]
-            .map(|l| published(Wave::Triangle, l, 5.0).unwrap())
+            .map(|l| published(PaperWave::Triangle, l, 5.0).unwrap())
             .into_iter()
             .map(|p| (p.e_rms_mm, p.e_max_mm))
             .collect();
         assert_eq!(five, [(0.0273, 0.0919), (0.0285, 0.0993), (0.0072, 0.0370)]);
         assert_eq!(
-            published(Wave::Triangle, LawKind::Itsmaibc, 1.0)
+            published(PaperWave::Triangle, LawKind::Itsmaibc, 1.0)
                 .unwrap()
                 .e_max_mm,
             0.0103
         );
-        let p = published(Wave::Triangle, LawKind::Itsmaibc, 10.0).unwrap();
+        let p = published(PaperWave::Triangle, LawKind::Itsmaibc, 10.0).unwrap();
         assert_eq!((p.e_rms_mm, p.e_max_mm), (0.0495, 0.1406));
-        assert!(published(Wave::Sine, LawKind::PidEso, 2.0).is_none());
+        assert!(published(PaperWave::Sine, LawKind::PidEso, 2.0).is_none());
     }
 
     #[test]
     fn the_sweep_ranges_hold_the_tables_2mm_points() {
-        for wave in Wave::ALL {
+        for wave in PaperWave::ALL {
             let range = sweep_range(wave);
             let at_2mm = published(wave, LawKind::Itsmaibc, 5.0).unwrap().e_rms_mm;
             assert!(range.e_rms_min_mm <= at_2mm && at_2mm <= range.e_rms_max_mm);
         }
-        assert_eq!(sweep_range(Wave::Sine).e_rms_min_mm, 0.0027);
-        assert_eq!(sweep_range(Wave::Triangle).e_rms_max_mm, 0.0109);
+        assert_eq!(sweep_range(PaperWave::Sine).e_rms_min_mm, 0.0027);
+        assert_eq!(sweep_range(PaperWave::Triangle).e_rms_max_mm, 0.0109);
     }
 }

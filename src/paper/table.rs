@@ -11,7 +11,7 @@ use super::convergence::{
     CONVERGENCE_AMPLITUDE_MM, CONVERGENCE_FREQUENCY_HZ, PAPER_REACHING_TIME_S, SETTLED_MM,
 };
 use super::experiment::{CHATTER_FLAG_V_PER_SAMPLE, SATURATED_FLAG_FRACTION};
-use super::{FREQUENCIES_HZ, PaperReport, RunOutcome, Wave, published};
+use super::{FREQUENCIES_HZ, PaperReport, PaperWave, RunOutcome, published};
 
 const LABEL_WIDTH: usize = 24;
 const CELL_WIDTH: usize = 24;
@@ -21,7 +21,7 @@ const CELL_WIDTH: usize = 24;
 pub fn render(report: &PaperReport) -> String {
     let mut out = String::new();
     header(&mut out, report);
-    for wave in Wave::ALL {
+    for wave in PaperWave::ALL {
         table(&mut out, report, wave);
     }
     flagged(&mut out, report);
@@ -94,10 +94,10 @@ fn header(out: &mut String, report: &PaperReport) {
     );
 }
 
-fn table(out: &mut String, report: &PaperReport, wave: Wave) {
+fn table(out: &mut String, report: &PaperReport, wave: PaperWave) {
     let (number, kind) = match wave {
-        Wave::Sine => (2, "sinusoidal"),
-        Wave::Triangle => (3, "triangular"),
+        PaperWave::Sine => (2, "sinusoidal"),
+        PaperWave::Triangle => (3, "triangular"),
     };
     let _ = writeln!(
         out,
@@ -289,14 +289,14 @@ fn triangle_bound(out: &mut String, report: &PaperReport) {
     let paper_best = FREQUENCIES_HZ.map(|f| {
         LawKind::ALL
             .iter()
-            .filter_map(|&law| published(Wave::Triangle, law, f).map(|p| p.e_max_mm))
+            .filter_map(|&law| published(PaperWave::Triangle, law, f).map(|p| p.e_max_mm))
             .reduce(f64::min)
     });
     let _ = writeln!(out, "{}", row("paper, best e_max", paper_best));
     let ours_best = FREQUENCIES_HZ.map(|f| {
         LawKind::ALL
             .iter()
-            .filter_map(|&law| report.run(Wave::Triangle, f, law)?.tracking_metrics())
+            .filter_map(|&law| report.run(PaperWave::Triangle, f, law)?.tracking_metrics())
             .map(|m| m.e_max_mm)
             .reduce(f64::min)
     });

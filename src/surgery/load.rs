@@ -12,8 +12,8 @@ use toml::de::DeTable;
 
 use super::error::{Problem, ProcedureError, Scope, ValidationError, scope_context};
 use super::procedure::{
-    AbortAction, Approach, Condition, Dwell, Limits, Move, MoveTarget, OnAbort, Pace,
-    PositionTarget, Procedure, Retract, RetractTarget, Step, StepKind, Then, Trigger,
+    AbortAction, Approach, Condition, Dwell, Limits, Move, MoveTarget, OnAbort, PositionTarget,
+    Procedure, ProcedureStep, Retract, RetractPace, RetractTarget, StepKind, Then, Trigger,
 };
 use super::table_reader::{KeyOffsets, Source, TableReader};
 
@@ -262,7 +262,7 @@ fn read_step(
     header_at: usize,
     table: &DeTable<'_>,
     map: &mut SourceMap,
-) -> Result<Step, ProcedureError> {
+) -> Result<ProcedureStep, ProcedureError> {
     map.headers.insert(Scope::Step(i), header_at);
     let offsets = &mut map.keys;
     // The name first, so that every message about this step can name it.
@@ -354,8 +354,8 @@ fn read_step(
                 ("velocity_mm_s", velocity_mm_s),
                 ("duration_s", duration_s),
             )? {
-                Ok(velocity_mm_s) => Pace::Velocity { velocity_mm_s },
-                Err(duration_s) => Pace::Duration { duration_s },
+                Ok(velocity_mm_s) => RetractPace::Velocity { velocity_mm_s },
+                Err(duration_s) => RetractPace::Duration { duration_s },
             };
             StepKind::Retract(Retract { target, pace })
         }
@@ -392,7 +392,7 @@ fn read_step(
             triggers.push(read_trigger(reader, false, &mut map.keys)?);
         }
     }
-    Ok(Step {
+    Ok(ProcedureStep {
         name,
         kind,
         travel_min_mm,

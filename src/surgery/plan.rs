@@ -18,7 +18,7 @@ use serde::Serialize;
 use super::error::{Problem, Scope, ValidationError, scope_context};
 use super::procedure::{
     AbortAction, Condition, Limits, MAX_DROP_WINDOW_MS, MAX_STEPS, MAX_TRIGGERS_PER_STEP,
-    MoveTarget, Pace, Procedure, RetractTarget, Step, StepKind, Then, Trigger,
+    MoveTarget, Procedure, ProcedureStep, RetractPace, RetractTarget, StepKind, Then, Trigger,
 };
 use super::trajectory::{ApproachRamp, QuinticMove};
 use crate::reference::PointToPoint;
@@ -368,7 +368,12 @@ impl Validator<'_> {
     }
 
     /// Per-trigger checks of step `i`.
-    fn triggers(&self, i: usize, step: &Step, limits: &Limits) -> Result<(), ValidationError> {
+    fn triggers(
+        &self,
+        i: usize,
+        step: &ProcedureStep,
+        limits: &Limits,
+    ) -> Result<(), ValidationError> {
         if step.trigger_count() > MAX_TRIGGERS_PER_STEP {
             return Err(self.error(
                 Scope::Step(i),
@@ -518,7 +523,12 @@ impl Validator<'_> {
     }
 
     /// The travel window of step `i`, its own limits checked against the global window.
-    fn window(&self, i: usize, step: &Step, limits: &Limits) -> Result<Interval, ValidationError> {
+    fn window(
+        &self,
+        i: usize,
+        step: &ProcedureStep,
+        limits: &Limits,
+    ) -> Result<Interval, ValidationError> {
         let scope = Scope::Step(i);
         let mut window = Interval {
             min: limits.travel_min_mm,
@@ -617,7 +627,7 @@ impl Validator<'_> {
     fn step(
         &self,
         i: usize,
-        step: &Step,
+        step: &ProcedureStep,
         limits: &Limits,
         start_mm: f64,
         entry: &Entry,
@@ -780,7 +790,7 @@ impl Validator<'_> {
                     RetractTarget::By { .. } => "distance_mm",
                 };
                 let (pace_key, timing) = match r.pace {
-                    Pace::Velocity { velocity_mm_s } => {
+                    RetractPace::Velocity { velocity_mm_s } => {
                         self.velocity_limit(scope, "velocity_mm_s", velocity_mm_s, limits)?;
                         (
                             "velocity_mm_s",
@@ -790,7 +800,7 @@ impl Validator<'_> {
                             },
                         )
                     }
-                    Pace::Duration { duration_s } => (
+                    RetractPace::Duration { duration_s } => (
                         "duration_s",
                         Timing::Fixed(self.positive(scope, "duration_s", duration_s)?),
                     ),

@@ -34,7 +34,7 @@ pub struct Procedure {
     /// `[limits]`.
     pub limits: Limits,
     /// `[[steps]]`, in order.
-    pub steps: Vec<Step>,
+    pub steps: Vec<ProcedureStep>,
     /// `[[on_abort]]`, in order (the default when the file has none: [`OnAbort::default`]).
     pub on_abort: OnAbort,
 }
@@ -155,7 +155,7 @@ pub struct Limits {
 
 /// One step of the procedure.
 #[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
-pub struct Step {
+pub struct ProcedureStep {
     /// Unique name (phase name in reports).
     pub name: String,
     /// What the step does.
@@ -169,7 +169,7 @@ pub struct Step {
     pub triggers: Vec<Trigger>,
 }
 
-impl Step {
+impl ProcedureStep {
     /// The approach's `until` (if any) followed by the step's triggers: the order they are
     /// evaluated in.
     pub fn all_triggers(&self) -> impl Iterator<Item = &Trigger> {
@@ -276,7 +276,7 @@ pub struct Retract {
     /// Where to.
     pub target: RetractTarget,
     /// How fast.
-    pub pace: Pace,
+    pub pace: RetractPace,
 }
 
 /// Where a retract goes.
@@ -295,7 +295,7 @@ pub enum RetractTarget {
 /// How fast a retract goes.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
-pub enum Pace {
+pub enum RetractPace {
     /// `velocity_mm_s`: a minimum-jerk move whose peak velocity is this (the duration follows from
     /// the distance, and is stretched if needed to keep the acceleration limit).
     Velocity {

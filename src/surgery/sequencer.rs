@@ -38,7 +38,7 @@ use super::error::ValidationError;
 use super::event::{AbortReason, Events, RuntimeAbort, Sensor, SequencerEvent};
 use super::plan::{Interval, Plan, retract_duration_s};
 use super::procedure::{
-    Condition, MAX_DROP_WINDOW_MS, MAX_TRIGGERS_PER_STEP, MoveTarget, Pace, Procedure,
+    Condition, MAX_DROP_WINDOW_MS, MAX_TRIGGERS_PER_STEP, MoveTarget, Procedure, RetractPace,
     RetractTarget, StepKind, Then,
 };
 use super::report::{PhaseSpan, ReportError, SurgeryReport};
@@ -780,11 +780,11 @@ impl Sequencer {
                     RetractTarget::By { distance_mm } => x - distance_mm,
                 };
                 let duration_s = match r.pace {
-                    Pace::Velocity { velocity_mm_s } => {
+                    RetractPace::Velocity { velocity_mm_s } => {
                         retract_duration_s(target - x, velocity_mm_s, limits.acceleration_max_mm_s2)
                             .unwrap_or(self.ts_s)
                     }
-                    Pace::Duration { duration_s } => duration_s,
+                    RetractPace::Duration { duration_s } => duration_s,
                 }
                 .max(self.ts_s);
                 (quintic(t0, x, v, a, target, duration_s), Some(duration_s))

@@ -22,7 +22,7 @@
 //! tables are full. Nothing here allocates after [`DataRecorder::new`]: the tables are fixed
 //! arrays, and recording is one store per table per sample.
 
-use pum_protocols::gcs::{Axis, GcsArray, RecorderConfig, RecorderHelp, error_code};
+use pum_protocols::gcs::{Axis, DataRecorderConfig, GcsArray, RecorderHelp, error_code};
 
 use super::servo::SERVO_PERIOD_S;
 
@@ -281,7 +281,7 @@ impl DataRecorder {
 
     /// Checks a `DRC` item for the box whose axis is `axis`: the table, the option, the source.
     pub(crate) fn check_config(
-        c: &RecorderConfig,
+        c: &DataRecorderConfig,
         axis: Axis,
     ) -> Result<(usize, RecordOption), i32> {
         let i = Self::index(c.table)?;
@@ -568,7 +568,7 @@ mod tests {
     #[test]
     fn wrong_use_has_pi_codes() {
         let mut r = DataRecorder::new(Axis::ONE);
-        let c = |table, source, option| RecorderConfig {
+        let c = |table, source, option| DataRecorderConfig {
             table,
             source,
             option,

@@ -9,8 +9,8 @@
 
 use super::axis::{Axis, MAX_AXES, PerAxis};
 use super::data_recorder::{
-    END_HEADER, GcsArray, HDR_ADDITIONAL, HDR_PARAMETERS, HDR_RECORD_OPTIONS, HDR_TRIGGER_OPTIONS,
-    REMARK, RecorderConfig, RecorderHelp, RecorderTrigger,
+    DataRecorderConfig, END_HEADER, GcsArray, HDR_ADDITIONAL, HDR_PARAMETERS, HDR_RECORD_OPTIONS,
+    HDR_TRIGGER_OPTIONS, REMARK, RecorderHelp, RecorderTrigger,
 };
 use super::help::{HelpEntry, ParameterHelp, is_mnemonic};
 use super::idn::{Idn, SyntaxVersion};
@@ -509,11 +509,11 @@ fn two_words(line: &[u8]) -> Result<(u32, &[u8], &[u8]), AnswerError> {
 }
 
 /// Parses the `DRC?` answer: `table=source option` per table.
-pub fn recorder_configs(answer: &[u8]) -> Result<Vec<RecorderConfig>, AnswerError> {
+pub fn recorder_configs(answer: &[u8]) -> Result<Vec<DataRecorderConfig>, AnswerError> {
     list_lines(answer)?
         .map(|line| {
             let (table, source, option) = two_words(line)?;
-            Ok(RecorderConfig {
+            Ok(DataRecorderConfig {
                 table,
                 source: Axis::from_bytes(source).ok_or(AnswerError::InvalidAxis {
                     text: Snippet::new(source),

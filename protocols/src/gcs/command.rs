@@ -12,7 +12,7 @@
 //! [`CommandError`] that knows the GCS error code a box would set.
 
 use super::axis::{Axes, Axis, MAX_AXES, PerAxis};
-use super::data_recorder::{RecorderConfig, RecorderRead, RecorderTrigger};
+use super::data_recorder::{DataRecorderConfig, RecorderRead, RecorderTrigger};
 use super::number::format_real;
 use super::{CommandError, Token};
 use crate::bytes::{decimal_digits, push_decimal_i64, push_hex_u64};
@@ -202,7 +202,7 @@ pub enum Command {
     Rbt,
     // ---------- data recorder ----------
     /// `DRC {table source option}` configure data recorder tables.
-    Drc(ArrayVec<RecorderConfig, MAX_AXES>),
+    Drc(ArrayVec<DataRecorderConfig, MAX_AXES>),
     /// `DRC? [tables]` the tables' configuration; empty = all.
     DrcQuery(Ids),
     /// `DRT {table source value}` data recorder trigger (table 0 = all tables).

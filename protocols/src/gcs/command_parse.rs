@@ -13,7 +13,7 @@ use super::command::{
     ParamSetting, ParamValue, SaveParameters, SingleByte, StoreInterface, StoreParameters,
     TriggerSetting,
 };
-use super::data_recorder::{RecorderConfig, RecorderRead, RecorderTrigger};
+use super::data_recorder::{DataRecorderConfig, RecorderRead, RecorderTrigger};
 use super::number::{IntError, is_real_syntax, parse_int, parse_param_id, parse_real};
 use super::{CommandError, Token};
 use crate::Snippet;
@@ -376,10 +376,10 @@ impl Args<'_, '_> {
         }
     }
 
-    fn drc(&self) -> Result<ArrayVec<RecorderConfig, MAX_AXES>, CommandError> {
+    fn drc(&self) -> Result<ArrayVec<DataRecorderConfig, MAX_AXES>, CommandError> {
         self.groups(0, 3)?
             .map(|t| {
-                Ok(RecorderConfig {
+                Ok(DataRecorderConfig {
                     table: uint(self.command, t[0])?,
                     source: axis(t[1])?,
                     option: uint(self.command, t[2])?,

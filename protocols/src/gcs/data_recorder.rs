@@ -13,7 +13,7 @@ use arrayvec::ArrayVec;
 
 /// One `table source option` item of `DRC`: what a data recorder table records.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct RecorderConfig {
+pub struct DataRecorderConfig {
     /// Record table id (1-based).
     pub table: u32,
     /// The record source: an axis (or, for other record options, a channel).

@@ -36,7 +36,9 @@ pub use command::{
     StoreParameters, TriggerSetting, encode_smo,
 };
 pub use command_splitter::{CommandSplitter, Received};
-pub use data_recorder::{GcsArray, RecorderConfig, RecorderHelp, RecorderRead, RecorderTrigger};
+pub use data_recorder::{
+    DataRecorderConfig, GcsArray, RecorderHelp, RecorderRead, RecorderTrigger,
+};
 pub use error::{AnswerError, CommandError};
 pub use error_code::{ErrorInfo, lookup};
 pub use help::{HelpEntry, ParameterHelp};
