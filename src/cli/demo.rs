@@ -95,8 +95,9 @@ pub fn run(args: DemoArgs) -> CliResult {
         delay,
         plant,
     };
+    let top = crate::record::RunFolder::create(&config.out, config.overwrite)?;
     let live = args.live.start()?;
-    let outcome = run_demo(&config, live.feed())?;
+    let outcome = run_demo(&config, top, live.feed()).map_err(super::CliError::failed)?;
     if outcome.interrupted {
         eprintln!("pum-bridge: the demo was interrupted (Ctrl-C); the run folder holds what ran");
         return Ok(ExitCode::from(1));

@@ -132,7 +132,8 @@ pub fn run(args: IdentifyArgs) -> CliResult {
             live: live.feed(),
         },
         &title,
-    )?;
+    )
+    .map_err(super::job_error)?;
     for p in &outcome.job.report_problems {
         log::warn!("{p}");
     }

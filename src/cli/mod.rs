@@ -19,8 +19,60 @@ pub mod soak;
 pub mod surgery;
 pub mod track;
 
-/// What a subcommand returns when it cannot do its job: the message says what is wrong.
-pub type CliResult = Result<ExitCode, Box<dyn std::error::Error + Send + Sync>>;
+/// Any error, with its message.
+pub type BoxError = Box<dyn std::error::Error + Send + Sync>;
+
+/// Why a subcommand could not do its job; the message says what is wrong.
+#[derive(Debug)]
+pub enum CliError {
+    /// Arguments, files or options that cannot be used: exit 2, nothing was started.
+    BadInput(BoxError),
+    /// The job could not go on (a device, the disk, a thread): exit 1.
+    Failed(BoxError),
+}
+
+impl CliError {
+    /// A failure, not bad input.
+    pub fn failed(e: impl Into<BoxError>) -> CliError {
+        CliError::Failed(e.into())
+    }
+
+    /// The exit status: 2 for bad input, 1 for a failure.
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            CliError::BadInput(_) => 2,
+            CliError::Failed(_) => 1,
+        }
+    }
+}
+
+impl std::fmt::Display for CliError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            CliError::BadInput(e) | CliError::Failed(e) => e.fmt(f),
+        }
+    }
+}
+
+/// `?` on an error makes it bad input; a failure says so with [`CliError::failed`].
+impl<E: Into<BoxError>> From<E> for CliError {
+    fn from(e: E) -> CliError {
+        CliError::BadInput(e.into())
+    }
+}
+
+/// What a subcommand returns: its exit status, or why it could not do its job.
+pub type CliResult = Result<ExitCode, CliError>;
+
+/// A job's error as the CLI reports it: bad input when nothing could start for a reason the
+/// user controls (the spec, the space, an existing folder), a failure otherwise.
+pub fn job_error(e: crate::job::JobError) -> CliError {
+    if e.is_bad_input() {
+        CliError::BadInput(e.into())
+    } else {
+        CliError::Failed(e.into())
+    }
+}
 
 /// pum-bridge: precision motion of a PI M-663 piezo ultrasonic motor on a C-867, CAN sensors,
 /// ITSMAIBC at 1 kHz, force-triggered surgery; with a mock of the whole rig.
@@ -78,7 +130,8 @@ fn run(command: Command) -> CliResult {
     }
 }
 
-/// Parses the arguments, runs the subcommand, and turns an error into a message and status 2.
+/// Parses the arguments, runs the subcommand, and turns an error into a message and its status
+/// (2 bad input, 1 a failure).
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
     // The demo runs 25 setups in a row: their info lines would bury the progress bar and the
@@ -95,7 +148,35 @@ pub fn main() -> ExitCode {
         Ok(code) => code,
         Err(e) => {
             eprintln!("pum-bridge: {e}");
-            ExitCode::from(2)
+            ExitCode::from(e.exit_code())
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::job::JobError;
+    use crate::record::RecordError;
+
+    #[test]
+    fn bad_input_exits_2_and_a_failure_exits_1() {
+        // `?` on any error: bad input.
+        let parse: Result<u32, _> = "x".parse::<u32>();
+        let e: CliError = parse.unwrap_err().into();
+        assert_eq!(e.exit_code(), 2);
+        assert_eq!(CliError::failed("the mock did not start").exit_code(), 1);
+        // A job: an existing folder is the user's to mend, a disk that refuses a write is not.
+        let exists = JobError::Record(RecordError::FolderNotEmpty {
+            path: "runs/x".into(),
+        });
+        assert_eq!(job_error(exists).exit_code(), 2);
+        let disk = JobError::Record(RecordError::Write {
+            path: "runs/x/trace.csv".into(),
+            source: std::io::Error::other("No space left on device"),
+        });
+        let e = job_error(disk);
+        assert_eq!(e.exit_code(), 1);
+        assert!(e.to_string().contains("No space left on device"), "{e}");
     }
 }

@@ -109,18 +109,19 @@ pub fn run(args: PaperArgs) -> CliResult {
         options.compensation,
         std::thread::available_parallelism().map_or(1, |n| n.get())
     );
-    let report = paper::run_paper(&options)?;
+    let report = paper::run_paper(&options).map_err(super::CliError::failed)?;
     let text = table::render(&report);
     let mut doc = json::to_json(&report);
     doc.provenance = Some(provenance);
     if let Some(dir) = &args.out {
-        let mut files = figures::write_figures(&report, dir)?;
-        files.extend(plots::write_plots(&report, dir)?);
+        let mut files = figures::write_figures(&report, dir).map_err(super::CliError::failed)?;
+        files.extend(plots::write_plots(&report, dir).map_err(super::CliError::failed)?);
         doc.figures = Some(files.iter().map(|f| f.display().to_string()).collect());
         let document = serde_json::to_string_pretty(&doc)?;
         for (name, contents) in [("paper.json", &document), ("paper.txt", &text)] {
             let path = dir.join(name);
-            std::fs::write(&path, contents).map_err(|source| PaperError::Write { path, source })?;
+            std::fs::write(&path, contents)
+                .map_err(|source| super::CliError::failed(PaperError::Write { path, source }))?;
         }
         log::info!(
             "wrote {} figure and plot files, paper.json and paper.txt to {}",

@@ -211,7 +211,8 @@ fn run_live(args: SurgeryArgs) -> CliResult {
         &title,
         None,
         None,
-    )?;
+    )
+    .map_err(super::job_error)?;
     super::track::finish(&outcome)
 }
 

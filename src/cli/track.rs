@@ -79,7 +79,8 @@ pub fn run(args: TrackArgs) -> CliResult {
         &title,
         None,
         None,
-    )?;
+    )
+    .map_err(super::job_error)?;
     finish(&outcome)
 }
 

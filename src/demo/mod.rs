@@ -84,13 +84,17 @@ pub(crate) struct Done {
     pub(crate) outcome: JobOutcome,
 }
 
-/// Runs the demo into `config.out`, publishing to `live` if given.
-pub fn run(config: &DemoConfig, live: Option<&LiveFeed>) -> Result<DemoOutcome, DemoError> {
+/// Runs the demo into `top` (the run folder made at `config.out`), publishing to `live` if
+/// given.
+pub fn run(
+    config: &DemoConfig,
+    top: RunFolder,
+    live: Option<&LiveFeed>,
+) -> Result<DemoOutcome, DemoError> {
     let started = Instant::now();
     let provenance = crate::record::Provenance::of_this_process(crate::record::UnixTime::now());
     let plant = config.plant.clone();
     let duration_s = if config.quick { 1.0 } else { config.duration_s };
-    let top = RunFolder::create(&config.out, config.overwrite)?;
     let out = config.out.clone();
     let mut cells = PaperCell::paper_set(crate::paper::published::PAPER_AMPLITUDE_MM);
     if config.quick {

@@ -85,8 +85,8 @@ pub enum DriverError {
         position_mm: f64,
     },
     /// The run link's threads could not be started or did not stop.
-    #[error("run link: {what}")]
-    RunLink { what: String },
+    #[error("run link: {0}")]
+    RunLink(#[from] RunLinkError),
     /// A cycle rate the link cannot carry, refused by the link budget.
     #[error("{message}")]
     RateTooHigh {
@@ -117,4 +117,34 @@ impl DriverError {
     pub fn is_closed(&self) -> bool {
         matches!(self, DriverError::Closed { .. })
     }
+}
+
+/// Why the run link could not start or stop.
+#[derive(Debug, thiserror::Error)]
+pub enum RunLinkError {
+    /// A duplicate of the line for one of its threads could not be made.
+    #[error("cannot duplicate the line for the {thread}: {source}")]
+    Duplicate {
+        /// `writer` or `reader`.
+        thread: &'static str,
+        /// The error.
+        source: std::io::Error,
+    },
+    /// One of its threads could not be started.
+    #[error("cannot start the {thread} thread: {source}")]
+    Spawn {
+        /// `writer` or `reader`.
+        thread: &'static str,
+        /// The error.
+        source: std::io::Error,
+    },
+    /// [`RunLink::finish`](super::RunLink::finish) was called twice.
+    #[error("finished twice")]
+    FinishedTwice,
+    /// A thread panicked.
+    #[error("the {threads} thread panicked")]
+    Panicked {
+        /// `writer`, `reader` or `writer and reader`.
+        threads: &'static str,
+    },
 }

@@ -26,7 +26,7 @@ pub mod transcript;
 pub use crate::serial_port::PortError;
 pub use box_info::{BoxInfo, ErrorState, TravelLimits};
 pub use c867::{C867, DriverConfig, DriverStats, ReferenceKind};
-pub use error::DriverError;
+pub use error::{DriverError, RunLinkError};
 pub use link_budget::{LinkBudget, Verdict};
 pub use run_link::{
     DriveCommand, DriveHandle, DriveRefused, LinkEvent, LinkSide, RunLink, RunLinkConfig,

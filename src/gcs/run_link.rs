@@ -42,6 +42,7 @@ use pum_protocols::gcs::{
 };
 use serialport::{SerialPort, TTYPort};
 
+use super::error::RunLinkError;
 use super::link_budget::DEFAULT_ERROR_POLL;
 use super::transcript::{Direction, SerialLogEntry, send_chunks};
 use super::{C867, DriverError};
@@ -389,17 +390,20 @@ impl C867 {
     pub fn into_run_link(mut self, config: RunLinkConfig) -> Result<RunLink, DriverError> {
         let max_output = self.max_motor_output()?;
         self.resync();
-        let run_error = |what: &str, e: io::Error| DriverError::RunLink {
-            what: format!("{what}: {e}"),
-        };
         let writer_tty = self
             .port
             .try_clone_tty()
-            .map_err(|e| run_error("cannot duplicate the line for the writer", e))?;
+            .map_err(|source| RunLinkError::Duplicate {
+                thread: "writer",
+                source,
+            })?;
         let reader_tty = self
             .port
             .try_clone_tty()
-            .map_err(|e| run_error("cannot duplicate the line for the reader", e))?;
+            .map_err(|source| RunLinkError::Duplicate {
+                thread: "reader",
+                source,
+            })?;
         let transcript = config
             .transcript
             .clone()
@@ -445,11 +449,17 @@ impl C867 {
         let writer = std::thread::Builder::new()
             .name("gcs-writer".into())
             .spawn(move || writer.run())
-            .map_err(|e| run_error("cannot start the writer thread", e))?;
+            .map_err(|source| RunLinkError::Spawn {
+                thread: "writer",
+                source,
+            })?;
         let reader = std::thread::Builder::new()
             .name("gcs-reader".into())
             .spawn(move || reader.run())
-            .map_err(|e| run_error("cannot start the reader thread", e))?;
+            .map_err(|source| RunLinkError::Spawn {
+                thread: "reader",
+                source,
+            })?;
         Ok(RunLink {
             driver: Some(self),
             handle: DriveHandle {
@@ -514,9 +524,7 @@ impl RunLink {
     /// receiver is dropped.
     pub fn finish(mut self) -> Result<(C867, RunLinkStats, Receiver<LinkEvent>), DriverError> {
         self.stop_threads()?;
-        let mut driver = self.driver.take().ok_or_else(|| DriverError::RunLink {
-            what: "finished twice".into(),
-        })?;
+        let mut driver = self.driver.take().ok_or(RunLinkError::FinishedTwice)?;
         driver.resync();
         let events = self.events.clone();
         Ok((driver, self.stats(), events))
@@ -529,24 +537,14 @@ impl RunLink {
             .handle
             .urgent
             .send_timeout(Urgent::Shutdown, Duration::from_secs(1));
-        let mut panicked = Vec::new();
-        for (name, thread) in [
-            ("writer", self.writer.take()),
-            ("reader", self.reader.take()),
-        ] {
-            if let Some(thread) = thread
-                && thread.join().is_err()
-            {
-                panicked.push(name);
-            }
-        }
-        if panicked.is_empty() {
-            Ok(())
-        } else {
-            Err(DriverError::RunLink {
-                what: format!("the {} thread panicked", panicked.join(" and ")),
-            })
-        }
+        let panicked = |thread: Option<JoinHandle<()>>| thread.is_some_and(|t| t.join().is_err());
+        let threads = match (panicked(self.writer.take()), panicked(self.reader.take())) {
+            (false, false) => return Ok(()),
+            (true, false) => "writer",
+            (false, true) => "reader",
+            (true, true) => "writer and reader",
+        };
+        Err(RunLinkError::Panicked { threads }.into())
     }
 }
 

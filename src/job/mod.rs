@@ -144,6 +144,20 @@ pub enum JobError {
     Record(#[from] RecordError),
 }
 
+impl JobError {
+    /// The user can mend it (the spec, the planned record's size, an existing folder); the
+    /// rest is the machine (the disk, a thread).
+    pub fn is_bad_input(&self) -> bool {
+        match self {
+            JobError::BadInput(_) | JobError::Space(_) => true,
+            JobError::Record(e) => matches!(
+                e,
+                RecordError::FolderNotEmpty { .. } | RecordError::NotARunFolder { .. }
+            ),
+        }
+    }
+}
+
 /// Where a job writes: the folder, whether an earlier run's folder there may be replaced, and
 /// the live view, if one is on.
 #[derive(Debug, Clone, Copy)]

@@ -49,6 +49,78 @@ pub enum FirstSamplesError {
     },
 }
 
+/// A run parameter out of its range: which, its value, and what it must be.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ParameterError {
+    /// The control rate.
+    #[error("--rate {rate_hz} Hz: expected 1…10000 Hz (the paper runs 1000)")]
+    Rate {
+        /// As given (Hz).
+        rate_hz: f64,
+    },
+    /// An open-loop voltage sine.
+    #[error(
+        "open-loop drive {amplitude_v} V at {frequency_hz} Hz: expected an amplitude in (0, 10] V \
+         and a positive frequency of at most a tenth of the rate ({max_frequency_hz} Hz)"
+    )]
+    OpenLoopDrive {
+        /// V.
+        amplitude_v: f64,
+        /// Hz.
+        frequency_hz: f64,
+        /// A tenth of the rate (Hz).
+        max_frequency_hz: f64,
+    },
+    /// An open-loop run's length.
+    #[error("open-loop duration {duration_s} s: expected at least one cycle and at most {max_s} s")]
+    OpenLoopDuration {
+        /// s.
+        duration_s: f64,
+        /// The longest run (s).
+        max_s: f64,
+    },
+    /// An open-loop run's position window.
+    #[error("open-loop window ±{window_mm} mm: expected a positive distance")]
+    OpenLoopWindow {
+        /// mm.
+        window_mm: f64,
+    },
+    /// A track's amplitude.
+    #[error(
+        "--amp {amplitude_mm} mm: expected a positive amplitude of at most 9 mm (half the \
+         M-663's travel)"
+    )]
+    Amplitude {
+        /// mm.
+        amplitude_mm: f64,
+    },
+    /// A track's frequency.
+    #[error(
+        "--freq {frequency_hz} Hz: expected a positive frequency of at most a tenth of the rate \
+         ({max_frequency_hz} Hz)"
+    )]
+    Frequency {
+        /// Hz.
+        frequency_hz: f64,
+        /// A tenth of the rate (Hz).
+        max_frequency_hz: f64,
+    },
+    /// A track's length.
+    #[error("--duration {duration_s} s: expected at least one cycle and at most {max_s} s")]
+    Duration {
+        /// s.
+        duration_s: f64,
+        /// The longest run (s).
+        max_s: f64,
+    },
+    /// The law's period or delay compensation.
+    #[error(transparent)]
+    Control(#[from] crate::control::ControlError),
+    /// The identification's plan or drive.
+    #[error(transparent)]
+    Identify(#[from] crate::identify::IdentifyError),
+}
+
 /// A run could not start, or its machinery failed.
 #[derive(Debug, thiserror::Error)]
 pub enum RuntimeError {
@@ -112,7 +184,7 @@ pub enum RuntimeError {
     },
     /// A run parameter is out of range (rate, duration, amplitude, compensation).
     #[error("{0}")]
-    BadParameter(String),
+    BadParameter(#[from] ParameterError),
     /// The law could not be built.
     #[error("law: {0}")]
     Law(#[from] ClosedLoopError),

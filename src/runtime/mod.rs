@@ -40,7 +40,7 @@ pub mod track_end;
 
 pub use crate::stop_reason::StopReason;
 pub use cycle::{Flow, MotionRun};
-pub use error::{FirstSamplesError, RuntimeError};
+pub use error::{FirstSamplesError, ParameterError, RuntimeError};
 pub use pace::{Pace, PaceMismatch, PaceRequest};
 pub use run_result::{
     CompensationReport, EndPosition, OpenLoopRun, RunResult, ShutdownReport, StopRecord, SurgeryRun,

@@ -11,7 +11,7 @@ use pum_protocols::gcs::drive::{SMO_FULL_SCALE, volts_from_smo};
 use super::cycle::{
     CycleMotion, MotionRun, RunEnd, SurgeryCycle, TRACK_SETTLE_PHASE, TRACK_STOPPED_PHASE,
 };
-use super::error::FirstSamplesError;
+use super::error::{FirstSamplesError, ParameterError};
 use super::output_guard::{GUARD_LOG, GuardError, OutputGuard};
 use super::preflight::{
     DelaySource, ExpectedDelay, PreflightReport, PreflightVerdict, expected_delay, predict,
@@ -106,65 +106,56 @@ pub struct RunContext {
     pub pace: Pace,
 }
 
-fn check_parameters(spec: &RunSpec) -> Result<(), RuntimeError> {
-    let bad = |text: String| Err(RuntimeError::BadParameter(text));
+fn check_parameters(spec: &RunSpec) -> Result<(), ParameterError> {
     if !(spec.rate_hz.is_finite() && spec.rate_hz >= 1.0 && spec.rate_hz <= 10_000.0) {
-        return bad(format!(
-            "--rate {} Hz: expected 1…10000 Hz (the paper runs 1000)",
-            spec.rate_hz
-        ));
+        return Err(ParameterError::Rate {
+            rate_hz: spec.rate_hz,
+        });
     }
+    let max_frequency_hz = spec.rate_hz / 10.0;
+    let cycles_fit = |duration_s: f64| {
+        duration_s.is_finite() && duration_s * spec.rate_hz >= 1.0 && duration_s <= MAX_DURATION_S
+    };
     if let MotionSpec::OpenLoop(o) = &spec.motion {
-        if !o.drive.is_valid() || o.drive.frequency_hz > spec.rate_hz / 10.0 {
-            return bad(format!(
-                "open-loop drive {} V at {} Hz: expected an amplitude in (0, 10] V and a \
-                 positive frequency of at most a tenth of the rate ({} Hz)",
-                o.drive.amplitude_v,
-                o.drive.frequency_hz,
-                spec.rate_hz / 10.0
-            ));
+        if !o.drive.is_valid() || o.drive.frequency_hz > max_frequency_hz {
+            return Err(ParameterError::OpenLoopDrive {
+                amplitude_v: o.drive.amplitude_v,
+                frequency_hz: o.drive.frequency_hz,
+                max_frequency_hz,
+            });
         }
-        if !(o.duration_s.is_finite()
-            && o.duration_s * spec.rate_hz >= 1.0
-            && o.duration_s <= MAX_DURATION_S)
-        {
-            return bad(format!(
-                "open-loop duration {} s: expected at least one cycle and at most {MAX_DURATION_S} s",
-                o.duration_s
-            ));
+        if !cycles_fit(o.duration_s) {
+            return Err(ParameterError::OpenLoopDuration {
+                duration_s: o.duration_s,
+                max_s: MAX_DURATION_S,
+            });
         }
         if !(o.window_mm.is_finite() && o.window_mm > 0.0) {
-            return bad(format!(
-                "open-loop window ±{} mm: expected a positive distance",
-                o.window_mm
-            ));
+            return Err(ParameterError::OpenLoopWindow {
+                window_mm: o.window_mm,
+            });
         }
     }
     if let MotionSpec::Track(t) = &spec.motion {
         if !(t.amplitude_mm.is_finite() && t.amplitude_mm > 0.0 && t.amplitude_mm <= 9.0) {
-            return bad(format!(
-                "--amp {} mm: expected a positive amplitude of at most 9 mm (half the M-663's travel)",
-                t.amplitude_mm
-            ));
+            return Err(ParameterError::Amplitude {
+                amplitude_mm: t.amplitude_mm,
+            });
         }
         if !(t.frequency_hz.is_finite()
             && t.frequency_hz > 0.0
-            && t.frequency_hz <= spec.rate_hz / 10.0)
+            && t.frequency_hz <= max_frequency_hz)
         {
-            return bad(format!(
-                "--freq {} Hz: expected a positive frequency of at most a tenth of the rate ({} Hz)",
-                t.frequency_hz,
-                spec.rate_hz / 10.0
-            ));
+            return Err(ParameterError::Frequency {
+                frequency_hz: t.frequency_hz,
+                max_frequency_hz,
+            });
         }
-        if !(t.duration_s.is_finite()
-            && t.duration_s * spec.rate_hz >= 1.0
-            && t.duration_s <= MAX_DURATION_S)
-        {
-            return bad(format!(
-                "--duration {} s: expected at least one cycle and at most {MAX_DURATION_S} s",
-                t.duration_s
-            ));
+        if !cycles_fit(t.duration_s) {
+            return Err(ParameterError::Duration {
+                duration_s: t.duration_s,
+                max_s: MAX_DURATION_S,
+            });
         }
     }
     if let MotionSpec::Identify(plan) = &spec.motion {
@@ -172,9 +163,7 @@ fn check_parameters(spec: &RunSpec) -> Result<(), RuntimeError> {
             sample_period_s: 1.0 / spec.rate_hz,
             ..(**plan).clone()
         };
-        at_rate
-            .validate()
-            .map_err(|e| RuntimeError::BadParameter(e.to_string()))?;
+        at_rate.validate()?;
     }
     Ok(())
 }
@@ -266,10 +255,9 @@ pub fn stage_passed(stage: SetupStage) -> Result<(), RuntimeError> {
 /// leaves nothing behind.
 pub fn validate(spec: &RunSpec) -> Result<LinkBudget, RuntimeError> {
     check_parameters(spec)?;
-    SamplePeriod::from_rate_hz(spec.rate_hz)
-        .map_err(|e| RuntimeError::BadParameter(e.to_string()))?;
+    SamplePeriod::from_rate_hz(spec.rate_hz).map_err(ParameterError::from)?;
     if let Compensation::Samples(d) = spec.compensate {
-        DelaySamples::new(d.samples()).map_err(|e| RuntimeError::BadParameter(e.to_string()))?;
+        DelaySamples::new(d.samples()).map_err(ParameterError::from)?;
     }
     let budget = LinkBudget::compute(spec.link, spec.rate_hz, Some(DEFAULT_ERROR_POLL));
     if budget.verdict == Verdict::Refused && !spec.force_rate {
@@ -474,7 +462,7 @@ fn compensation(
             ),
         },
     };
-    DelaySamples::new(samples).map_err(|e| RuntimeError::BadParameter(e.to_string()))?;
+    DelaySamples::new(samples).map_err(ParameterError::from)?;
     Ok(CompensationReport {
         requested: spec.compensate.to_string(),
         applied_samples: samples,
@@ -510,14 +498,13 @@ pub fn prepare_motion(
             tmx_mm: travel.max_mm,
         });
     }
-    let period = SamplePeriod::from_rate_hz(spec.rate_hz)
-        .map_err(|e| RuntimeError::BadParameter(e.to_string()))?;
+    let period = SamplePeriod::from_rate_hz(spec.rate_hz).map_err(ParameterError::from)?;
     let expected_delay = expected_delay(spec, &budget, pace, mock_clock);
     let compensation = compensation(spec, &budget, pace, mock_clock, expected_delay)?;
     let mut controller = ControllerConfig {
         sample_period: period,
         delay_compensation: DelaySamples::new(compensation.applied_samples)
-            .map_err(|e| RuntimeError::BadParameter(e.to_string()))?,
+            .map_err(ParameterError::from)?,
         plant: spec.law_plant(),
         adaptation: spec.adaptation,
         ..ControllerConfig::new(spec.law, spec.gains)
@@ -608,7 +595,7 @@ pub fn prepare_motion(
             // The law is built (the cycle owns one) but never stepped: the drive is the
             // waveform's, one step of an open-loop plan.
             let drive = OpenLoopDrive::sine(o.drive, ts_s, cycles, start_position_mm)
-                .map_err(|e| RuntimeError::BadParameter(e.to_string()))?;
+                .map_err(ParameterError::from)?;
             let cycle = ClosedLoop::with_external_reference(&controller, start_position_mm)?;
             (
                 cycle,
@@ -663,8 +650,8 @@ pub fn prepare_motion(
                     tmx_mm: travel.max_mm,
                 });
             }
-            let drive = OpenLoopDrive::new(&plan, start_position_mm)
-                .map_err(|e| RuntimeError::BadParameter(e.to_string()))?;
+            let drive =
+                OpenLoopDrive::new(&plan, start_position_mm).map_err(ParameterError::from)?;
             let cycle = ClosedLoop::with_external_reference(&controller, start_position_mm)?;
             (
                 cycle,
