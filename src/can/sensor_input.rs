@@ -114,11 +114,6 @@ impl SensorInput {
         self.node_ids
     }
 
-    /// How this input's samples are paired with SYNCs.
-    pub fn pairing_mode(&self) -> PairingMode {
-        self.pairing
-    }
-
     /// A sample pairing for this input (by SYNC counter, or by time for nodes that echo none).
     pub fn pairing(&self) -> SamplePairing {
         SamplePairing::with_mode(self.pairing)

@@ -490,14 +490,6 @@ impl Controller {
         }
     }
 
-    /// Builds a law from its command-line names, e.g. `("aibc_eso", "stable")`, at 1 ms.
-    pub fn from_names(law: &str, gains: &str) -> Result<Self, ControlError> {
-        Ok(Self::new(&ControllerConfig::new(
-            law.parse()?,
-            gains.parse()?,
-        )))
-    }
-
     /// The ITSMAIBC law, to read its σ and Υ̂ (`None` for the other laws).
     pub fn itsmaibc(&self) -> Option<&Itsmaibc> {
         match self {

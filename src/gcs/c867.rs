@@ -203,11 +203,6 @@ impl C867 {
         self.port.duplicate_fd()
     }
 
-    /// The port path as given.
-    pub fn port_path(&self) -> &Path {
-        self.port.path()
-    }
-
     /// The counters so far.
     pub fn stats(&self) -> DriverStats {
         self.stats
@@ -216,11 +211,6 @@ impl C867 {
     /// The error register as `ERR?` read it at connect.
     pub fn error_at_connect(&self) -> &ErrorState {
         &self.error_at_connect
-    }
-
-    /// Sends the serial transcript to `log` from now on (or stops, with `None`).
-    pub fn set_transcript(&mut self, log: Option<Sender<SerialLogEntry>>) {
-        self.config.transcript = log;
     }
 
     // ---------------------------------------------------------------- identity and state

@@ -313,11 +313,6 @@ impl DriveHandle {
         self.drive(cycle, smo).map(|()| smo)
     }
 
-    /// Asks for an `ERR?` poll now.
-    pub fn poll_error(&self) -> Result<(), DriveRefused> {
-        self.send(DriveCommand::PollError)
-    }
-
     /// Writes `#24` ahead of anything queued.
     pub fn emergency_stop(&self) -> Result<(), DriveRefused> {
         self.send(DriveCommand::EmergencyStop)

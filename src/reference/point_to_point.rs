@@ -11,8 +11,6 @@ use super::{ReferenceError, ReferenceSample, finite, positive_duration};
 const PEAK_VELOCITY_FACTOR: f64 = 1.875;
 /// Peak |x''| of the quintic per |Δ|/D², 10/√3.
 const PEAK_ACCELERATION_FACTOR: f64 = 5.773_502_691_896_258;
-/// Peak |x'''| of the quintic per |Δ|/D³.
-const PEAK_JERK_FACTOR: f64 = 60.0;
 
 /// A minimum-jerk move from `from_mm` to `to_mm` in `duration_s`; at rest before and after.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -86,11 +84,6 @@ impl PointToPoint {
     pub fn peak_acceleration_mm_s2(&self) -> f64 {
         PEAK_ACCELERATION_FACTOR * (self.to_mm - self.from_mm).abs()
             / (self.duration_s * self.duration_s)
-    }
-
-    /// 60|Δ|/D³ (mm/s³), at start and end.
-    pub fn peak_jerk_mm_s3(&self) -> f64 {
-        PEAK_JERK_FACTOR * (self.to_mm - self.from_mm).abs() / self.duration_s.powi(3)
     }
 
     /// The shortest duration that keeps the move within both limits (for planning a surgery step).

@@ -36,8 +36,3 @@ pub fn interrupts() -> u32 {
 pub fn clear() {
     INTERRUPTS.store(0, Ordering::SeqCst);
 }
-
-/// Counts a stop request as a signal would (a test, or a stop requested by code).
-pub fn request_stop() {
-    INTERRUPTS.fetch_add(1, Ordering::SeqCst);
-}

@@ -64,15 +64,6 @@ impl NominalStage {
         }
     }
 
-    /// The plant at (`x_mm`, `v_mm_s`), t = 0, driven with `u_volts` from now on.
-    pub fn with_state(plant: NominalPlant, x_mm: f64, v_mm_s: f64, u_volts: f64) -> Self {
-        Self {
-            v_mm_s,
-            applied_v: clamp_drive(u_volts),
-            ..Self::new(plant, x_mm)
-        }
-    }
-
     /// Position (mm), exact.
     pub fn position_mm(&self) -> f64 {
         self.x_mm

@@ -126,11 +126,6 @@ impl Procedure {
     pub fn from_toml_str(text: &str, file: impl AsRef<Path>) -> Result<Self, ProcedureError> {
         load::load(text, file.as_ref())
     }
-
-    /// Index of the step called `name`.
-    pub fn step_index(&self, name: &str) -> Option<usize> {
-        self.steps.iter().position(|s| s.name == name)
-    }
 }
 
 /// Global limits, checked before the run (against the plan) and at every sample of it.

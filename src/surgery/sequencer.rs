@@ -322,11 +322,6 @@ impl Sequencer {
         self.aborted
     }
 
-    /// Why the on_abort retract was stopped, if it was.
-    pub fn retract_stop_reason(&self) -> Option<AbortReason> {
-        self.retract_stop
-    }
-
     /// The contact record.
     pub fn contact(&self) -> Option<ContactRecord> {
         self.contact

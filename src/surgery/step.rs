@@ -177,9 +177,4 @@ impl SurgeryStep {
     pub fn is_finished(&self) -> bool {
         self.sequencer.is_finished()
     }
-
-    /// The on_abort sequence is over.
-    pub fn abort_is_over(&self) -> bool {
-        self.on_abort.is_off()
-    }
 }
