@@ -115,16 +115,25 @@ pub fn plot_series(
         let path = path.to_owned();
         move |e: String| PlotError::Drawing { path, message: e }
     };
-    // Each file is drawn beside its name and renamed into place: complete, or absent.
+    // Each file is drawn beside its name and renamed into place: complete, or absent (a drawing
+    // that fails — a full disk — takes its partial file with it).
     let (svg, png) = (partial_path(&files.svg), partial_path(&files.png));
-    {
+    let drawn = {
         let root = SVGBackend::new(&svg, PLOT_SIZE_PX).into_drawing_area();
-        draw(&root, &labels, &ranges, series).map_err(drawing_error(&files.svg))?;
+        draw(&root, &labels, &ranges, series)
+    };
+    if let Err(e) = drawn {
+        let _ = std::fs::remove_file(&svg);
+        return Err(drawing_error(&files.svg)(e));
     }
     commit(&svg, &files.svg).map_err(|e| drawing_error(&files.svg)(e.to_string()))?;
-    {
+    let drawn = {
         let root = BitMapBackend::new(&png, PLOT_SIZE_PX).into_drawing_area();
-        draw(&root, &labels, &ranges, series).map_err(drawing_error(&files.png))?;
+        draw(&root, &labels, &ranges, series)
+    };
+    if let Err(e) = drawn {
+        let _ = std::fs::remove_file(&png);
+        return Err(drawing_error(&files.png)(e));
     }
     commit(&png, &files.png).map_err(|e| drawing_error(&files.png)(e.to_string()))?;
     Ok(files)
