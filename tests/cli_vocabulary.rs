@@ -31,13 +31,24 @@ fn help_of(exe: &std::path::Path, args: &[&str]) -> String {
 fn options(help: &str) -> BTreeMap<String, Opt> {
     let mut out = BTreeMap::new();
     let mut current: Option<String> = None;
-    // The options section: from `Options:` to the next heading (the after-help's sections
-    // mention options too).
-    let section = help
-        .lines()
-        .skip_while(|l| *l != "Options:")
-        .skip(1)
-        .take_while(|l| l.is_empty() || l.starts_with(' '));
+    // The options sections: `Options:` and each help heading after it (`Live run:`), each up
+    // to the next heading; a heading whose first line is no option (the after-help's sections,
+    // which mention options too) is no options section.
+    let lines: Vec<&str> = help.lines().collect();
+    let mut section = Vec::new();
+    let mut i = lines.iter().position(|l| *l == "Options:").expect("an Options: heading");
+    while i < lines.len() {
+        let body: Vec<&str> = lines[i + 1..]
+            .iter()
+            .take_while(|l| l.is_empty() || l.starts_with(' '))
+            .copied()
+            .collect();
+        let first = body.iter().find(|l| !l.trim().is_empty());
+        if first.is_some_and(|l| l.trim_start().starts_with('-')) {
+            section.extend(body.iter().copied());
+        }
+        i += 1 + body.len();
+    }
     for line in section {
         let trimmed = line.trim_start();
         let option = trimmed

@@ -12,6 +12,7 @@ pub mod guard;
 pub mod identify;
 pub mod link_args;
 pub mod live_args;
+pub mod membrane_args;
 pub mod paper;
 pub mod probe;
 pub mod realtime_args;

@@ -4,34 +4,20 @@
 //! configuration fits the profile); otherwise 1, with a message that says what is missing and
 //! what to check.
 
-use std::path::PathBuf;
 use std::process::ExitCode;
 
 use super::CliResult;
-use crate::can::{CanSpec, SensorProfile};
-use crate::gcs::SerialLink;
+use super::link_args::PortArgs;
 use crate::probe::{ProbeTarget, probe, table};
 
 /// Arguments of `probe`.
 #[derive(Debug, clap::Args)]
 pub struct ProbeArgs {
-    /// The C-867's serial port (/dev/ttyUSB0, /dev/ttyS0, a pty or a symlink to one).
-    #[arg(long, value_name = "PATH")]
-    pub port: PathBuf,
-    /// The RS-232 baud set on the box: the same as `--link rs232:BAUD`.
-    #[arg(long, conflicts_with = "link", value_name = "BAUD")]
-    pub baud: Option<u32>,
-    /// The link: `usb` for the C-867.160's USB port, or `rs232:BAUD` [default: from the port:
-    /// usb for PI's USB device (1a72:*) and a pty (pum-mock emulates usb), else rs232:115200].
-    #[arg(long, value_name = "usb|rs232:BAUD")]
-    pub link: Option<SerialLink>,
-    /// Where the sensor nodes are: `socketcan:IFACE` or `slcan:PATH[@BAUD]`.
-    #[arg(long, value_name = "SPEC")]
-    pub can: CanSpec,
-    /// The sensor profile (TOML): the nodes are read over SDO as found (identity, device type,
-    /// error register, TPDO1), diagnosed against it, configured, then measured.
-    #[arg(long, value_name = "FILE")]
-    pub sensors: Option<PathBuf>,
+    /// The box and the sensors (`--sensors`: the nodes are read over SDO as found —
+    /// identity, device type, error register, TPDO1 — diagnosed against the profile,
+    /// configured, then measured).
+    #[command(flatten)]
+    pub port: PortArgs,
     /// Print one JSON object instead of the table.
     #[arg(long)]
     pub json: bool,
@@ -48,17 +34,15 @@ fn positive_seconds(text: &str) -> Result<f64, String> {
         )),
     }
 }
+
 /// Runs `probe`.
 pub fn run(args: ProbeArgs) -> CliResult {
-    let link = super::track::link_of(args.link, args.baud, &args.port);
-    let profile = match &args.sensors {
-        Some(path) => Some(SensorProfile::from_path(path)?),
-        None => None,
-    };
+    let link = args.port.serial_link();
+    let profile = args.port.sensor_profile()?;
     let report = probe(&ProbeTarget {
-        port: &args.port,
+        port: &args.port.port,
         link,
-        can: &args.can,
+        can: &args.port.can,
         profile: profile.as_ref(),
         measure_s: args.measure_s,
     });

@@ -16,14 +16,17 @@ use super::live_args::LiveArgs;
 use crate::job;
 use crate::runtime::{MotionSpec, TrackSpec, Wave, interrupt};
 
-pub use super::link_args::{LinkArgs, link_of};
+use super::link_args::{ChainArgs, LawArgs, PortArgs, run_spec};
 
 /// Arguments of `pum-bridge track`.
 #[derive(Debug, Args)]
 pub struct TrackArgs {
-    /// The box, the sensors, the law, the rate.
     #[command(flatten)]
-    pub link: LinkArgs,
+    pub port: PortArgs,
+    #[command(flatten)]
+    pub law: LawArgs,
+    #[command(flatten)]
+    pub chain: ChainArgs,
     /// sine, triangle or step (a step of +AMP at half the period).
     #[arg(long, default_value = "sine", value_name = "sine|triangle|step")]
     pub wave: Wave,
@@ -62,7 +65,7 @@ pub fn run(args: TrackArgs) -> CliResult {
         frequency_hz: args.freq,
         duration_s: args.duration,
     });
-    let mut spec = args.link.spec(motion)?;
+    let mut spec = run_spec(&args.port, &args.law, &args.chain, motion)?;
     spec.record_best_effort = args.record_best_effort;
     let title = format!(
         "track {} {} Hz {} mm, {} ({} gains)",
