@@ -128,7 +128,7 @@ fn bench_compute(c: &mut Criterion) {
                     received_at: now,
                 }),
             };
-            let (view, stop) = guard.take(black_box(&samples));
+            let (view, stop) = guard.take(black_box(&samples), black_box(0.02));
             let out = cycle.step(k, view.position_mm);
             k += 1;
             black_box((out.smo, stop))

@@ -51,11 +51,16 @@ fn one_lost_encoder_frame_is_held_once_and_the_run_completes() {
     let k = run.onset_cycle(AT_S);
     let trace = &run.folder.trace;
     assert_eq!(trace.encoder_status[k], SampleStatus::Held, "cycle {k}");
-    assert_eq!(
-        trace.position_mm[k],
-        trace.position_mm[k - 1],
-        "the last value is held"
+    // Held: the last position moved on by the last slope (sample_guard.rs), not the stale one
+    // (the trace rounds to 0.1 µm: three rounded values).
+    let p = &trace.position_mm;
+    let extrapolated = 2.0 * p[k - 1] - p[k - 2];
+    assert!(
+        (p[k] - extrapolated).abs() < 1.6e-4,
+        "held {} mm, extrapolated {extrapolated} mm",
+        p[k]
     );
+    assert_ne!(p[k], p[k - 1], "the stage was moving");
     assert!(
         trace
             .encoder_status

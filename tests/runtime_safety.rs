@@ -92,12 +92,17 @@ fn sensor_loss_holds_once_and_stops_on_the_second_missing_sample() {
         zero_cycle + 1,
         "no cycle after the zero"
     );
-    // The held cycle drove with the last position (the law ran), the lost one drove 0.
+    // The held cycle drove with the last position moved on by the last slope (the law ran),
+    // the lost one drove 0 (the trace rounds to 0.1 µm: three rounded values).
     assert_eq!(folder.trace.encoder_status[stop_cycle].name(), "lost");
-    assert_eq!(
-        folder.trace.position_mm[first_held],
-        folder.trace.position_mm[first_held - 1]
+    let p = &folder.trace.position_mm;
+    let extrapolated = 2.0 * p[first_held - 1] - p[first_held - 2];
+    assert!(
+        (p[first_held] - extrapolated).abs() < 1.6e-4,
+        "held {} mm, extrapolated {extrapolated} mm",
+        p[first_held]
     );
+    assert_ne!(p[first_held], p[first_held - 1], "the stage was moving");
     assert!(folder.serial_log.contains("-> <0x18>"), "#24 in serial.log");
     assert!(run["shutdown"]["emergency_stop_written"].as_bool().unwrap());
 }

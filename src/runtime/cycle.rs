@@ -436,7 +436,16 @@ impl MotionRun {
 
         // 4. Safety: a missing sample is held once, another miss stops; a fault flag stops; the
         //    position must stay inside the run's window.
-        let (view, rule) = self.guard.take(&samples);
+        // The nodes latch at the SYNC: how far behind its deadline it went out, in cycles (the
+        // sample is moved back to t_k by the slope, sample_guard.rs).
+        let late_cycles = match self.pace {
+            Pace::Realtime => {
+                sync_at.saturating_duration_since(deadline).as_secs_f64()
+                    / self.clock.period().as_secs_f64()
+            }
+            Pace::Free => 0.0,
+        };
+        let (view, rule) = self.guard.take(&samples, late_cycles);
         if let Some(reason) = rule {
             self.fault(k, reason);
         }

@@ -1,6 +1,20 @@
-//! The per-cycle sample rules of DESIGN.md "Safety": a missing sample holds the last value once,
-//! another consecutive miss stops; a fault flag stops at once; the position must stay inside
-//! the run's window. No allocation.
+//! The per-cycle sample rules of DESIGN.md "Safety": a missing sample is held (up to the run's
+//! tolerance), another consecutive miss stops; a fault flag stops at once; the position must stay
+//! inside the run's window. No allocation.
+//!
+//! The law's samples are on the cycle's grid, t_k = k·Ts, as its discrete model and the reference
+//! assume. Two things of a real PC move a sample off it, and both are mended with the measured
+//! velocity (the slope of the last two samples, per cycle):
+//! - **A late SYNC** (the host held the cycle thread past its deadline): the nodes latch at the
+//!   SYNC, so the sample is `late` cycles after t_k; the law gets it moved back to t_k. On a 2 mm
+//!   10 Hz sine the stage moves 126 µm per millisecond: a SYNC 1.3 ms late read as 160 µm of
+//!   error the law answered at the rails for ten cycles; moved back, it is off by a·δ²/2 ≈ 7 µm.
+//! - **A held sample**: not the stale position (126 µm behind on the same sine) but the last one
+//!   moved on by the slope (off by a·Ts²/2 ≈ 4 µm).
+//!
+//! Both are kept inside the window; the window rule checks the position as measured. The force
+//! is held as it was (it changes slowly, and the procedure's triggers count real samples only).
+//! At most [`MAX_LATE_CYCLES`] of lateness are mended (a longer stall is past any slope).
 
 use pum_protocols::can::{EncoderStatus, ForceStatus, Node};
 
@@ -8,10 +22,17 @@ use super::StopReason;
 use crate::can::CycleSamples;
 use crate::record::SampleStatus;
 
+/// The most lateness a sample is moved back by (cycles).
+pub const MAX_LATE_CYCLES: f64 = 5.0;
+
+/// The shortest span between two samples a slope is taken over (cycles).
+const MIN_SLOPE_SPAN_CYCLES: f64 = 0.5;
+
 /// What the cycle takes from its samples.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SampleView {
-    /// The position the law gets: this cycle's, or the last one held (mm).
+    /// The position the law gets, at t_k: this cycle's (moved back by its lateness), or, held,
+    /// the last one moved on by the slope (mm).
     pub position_mm: f64,
     /// The force: this cycle's, or the last one held (N).
     pub force_n: f64,
@@ -31,7 +52,18 @@ pub struct SampleGuard {
     max_consecutive_misses: u32,
     encoder_misses: u32,
     force_misses: u32,
+    /// The position the law got last (mm).
     last_position_mm: f64,
+    /// Cycles taken so far.
+    cycle: u64,
+    /// The last sample of the run as measured: position (mm) and the instant it was latched
+    /// (cycles since the first `take`, its lateness included). `None` before the first (the
+    /// first position is the setup's, cycles before the run).
+    last_measured: Option<(f64, f64)>,
+    /// The velocity between the last two measured samples, mm per cycle, over their real
+    /// instants (never from the moved positions: a slope that fed on its own correction would
+    /// grow through a catch-up of several late cycles).
+    slope_mm_per_cycle: Option<f64>,
     last_force_n: f64,
     min_mm: f64,
     max_mm: f64,
@@ -53,6 +85,9 @@ impl SampleGuard {
             encoder_misses: 0,
             force_misses: 0,
             last_position_mm: first_position_mm,
+            cycle: 0,
+            last_measured: None,
+            slope_mm_per_cycle: None,
             last_force_n: first_force_n,
             min_mm,
             max_mm,
@@ -64,9 +99,22 @@ impl SampleGuard {
         (self.min_mm, self.max_mm)
     }
 
-    /// Applies the rules to a closed cycle; the second value is the first rule that stops.
+    /// Applies the rules to a closed cycle whose SYNC went out `late_cycles` after its deadline
+    /// (0 in free pace); the second value is the first rule that stops.
     #[inline]
-    pub fn take(&mut self, samples: &CycleSamples) -> (SampleView, Option<StopReason>) {
+    pub fn take(
+        &mut self,
+        samples: &CycleSamples,
+        late_cycles: f64,
+    ) -> (SampleView, Option<StopReason>) {
+        let late = if late_cycles.is_finite() {
+            late_cycles.clamp(0.0, MAX_LATE_CYCLES)
+        } else {
+            0.0
+        };
+        let now = self.cycle as f64;
+        self.cycle += 1;
+        let mut measured_mm = self.last_position_mm;
         let mut stop = None;
         let mut encoder_valid = false;
         match samples.encoder {
@@ -77,7 +125,22 @@ impl SampleGuard {
             }
             Some(r) if r.position_mm.is_finite() => {
                 encoder_valid = true;
-                self.last_position_mm = r.position_mm;
+                measured_mm = r.position_mm;
+                let latched = now + late;
+                if let Some((y, at)) = self.last_measured {
+                    // Catch-up cycles come fractions of a period apart: too close for a slope
+                    // (the encoder's step over 0.1 cycle is a velocity ten times its own).
+                    if latched - at >= MIN_SLOPE_SPAN_CYCLES {
+                        self.slope_mm_per_cycle = Some((r.position_mm - y) / (latched - at));
+                    }
+                }
+                self.last_measured = Some((r.position_mm, latched));
+                self.last_position_mm = match self.slope_mm_per_cycle {
+                    Some(slope) if late > 0.0 => {
+                        (r.position_mm - slope * late).clamp(self.min_mm, self.max_mm)
+                    }
+                    _ => r.position_mm,
+                };
             }
             _ => {}
         }
@@ -117,16 +180,22 @@ impl SampleGuard {
         };
         let encoder = status(encoder_valid, &mut self.encoder_misses, Node::Encoder);
         let force = status(force_valid, &mut self.force_misses, Node::ForceSensor);
-        if encoder_valid && !(self.min_mm..=self.max_mm).contains(&self.last_position_mm) {
+        if encoder_valid && !(self.min_mm..=self.max_mm).contains(&measured_mm) {
             stop = stop.or(Some(StopReason::PositionOutsideLimits {
-                position_mm: self.last_position_mm,
+                position_mm: measured_mm,
                 min_mm: self.min_mm,
                 max_mm: self.max_mm,
             }));
         }
+        if !encoder_valid
+            && let (Some(slope), Some((y, at))) = (self.slope_mm_per_cycle, self.last_measured)
+        {
+            self.last_position_mm = (y + slope * (now - at)).clamp(self.min_mm, self.max_mm);
+        }
+        let position_mm = self.last_position_mm;
         (
             SampleView {
-                position_mm: self.last_position_mm,
+                position_mm,
                 force_n: self.last_force_n,
                 encoder,
                 force,
@@ -166,21 +235,109 @@ mod tests {
         }
     }
 
+    impl SampleGuard {
+        fn take0(&mut self, samples: &CycleSamples) -> (SampleView, Option<StopReason>) {
+            self.take(samples, 0.0)
+        }
+    }
+
+    /// The stage at 0.1 mm per cycle from 8.5 mm: where it is at instant `t` (cycles).
+    fn ramp(t: f64) -> f64 {
+        8.5 + 0.1 * t
+    }
+
+    #[test]
+    fn a_late_sample_is_moved_back_to_its_instant_by_the_slope() {
+        let mut g = SampleGuard::new(1, 9.0, 0.0, 8.0, 10.0);
+        g.take0(&cycle(Some(ramp(0.0)), Some(0.0)));
+        g.take0(&cycle(Some(ramp(1.0)), Some(0.0)));
+        // 1.5 cycles late: latched at 3.5, the law gets the position at 2.
+        let (v, stop) = g.take(&cycle(Some(ramp(3.5)), Some(0.0)), 1.5);
+        assert_eq!((v.encoder, stop), (SampleStatus::Ok, None));
+        assert!(
+            (v.position_mm - ramp(2.0)).abs() < 1e-12,
+            "{}",
+            v.position_mm
+        );
+        // Held next: from the last measurement at its real instant.
+        let (v, _) = g.take0(&cycle(None, Some(0.0)));
+        assert!(
+            (v.position_mm - ramp(3.0)).abs() < 1e-12,
+            "{}",
+            v.position_mm
+        );
+    }
+
+    #[test]
+    fn a_catch_up_of_late_cycles_stays_on_the_stage() {
+        // A 3.4-cycle stall, then the cycles catch up a fraction of a period apart: every one
+        // latched late. A slope that fed on its own correction grew by the lateness each cycle
+        // (a 3 mm excursion in a live run); over the real instants it stays exact.
+        let mut g = SampleGuard::new(1, 8.5, 0.0, 0.0, 20.0);
+        for k in 0..5 {
+            g.take0(&cycle(Some(ramp(k as f64)), Some(0.0)));
+        }
+        for (k, late) in [
+            (5, 3.4),
+            (6, 2.55),
+            (7, 1.7),
+            (8, 0.85),
+            (9, 0.1),
+            (10, 0.0),
+        ] {
+            let at = k as f64 + late;
+            let (v, stop) = g.take(&cycle(Some(ramp(at)), Some(0.0)), late);
+            assert_eq!(stop, None);
+            assert!(
+                (v.position_mm - ramp(k as f64)).abs() < 1e-9,
+                "cycle {k}: {} for {}",
+                v.position_mm,
+                ramp(k as f64)
+            );
+        }
+    }
+
+    #[test]
+    fn the_window_rule_sees_the_position_as_measured_and_lateness_is_bounded() {
+        let mut g = SampleGuard::new(1, 9.0, 0.0, 8.0, 10.0);
+        g.take0(&cycle(Some(9.8), Some(0.0)));
+        g.take0(&cycle(Some(9.9), Some(0.0)));
+        // Latched at 4 (2 late): 10.05 is outside, though at 2 the stage was inside.
+        let (v, stop) = g.take(&cycle(Some(10.05), Some(0.0)), 2.0);
+        assert!((v.position_mm - 9.95).abs() < 1e-12, "{}", v.position_mm);
+        assert!(matches!(
+            stop,
+            Some(StopReason::PositionOutsideLimits { position_mm, .. }) if position_mm == 10.05
+        ));
+        // Lateness beyond MAX_LATE_CYCLES counts as MAX_LATE_CYCLES; NaN as none.
+        let mut g = SampleGuard::new(1, 8.5, 0.0, 0.0, 20.0);
+        g.take0(&cycle(Some(ramp(0.0)), Some(0.0)));
+        g.take0(&cycle(Some(ramp(1.0)), Some(0.0)));
+        let (v, _) = g.take(&cycle(Some(ramp(2.0 + MAX_LATE_CYCLES)), Some(0.0)), 50.0);
+        assert!(
+            (v.position_mm - ramp(2.0)).abs() < 1e-12,
+            "{}",
+            v.position_mm
+        );
+        let (v, _) = g.take(&cycle(Some(9.6), Some(0.0)), f64::NAN);
+        assert_eq!(v.position_mm, 9.6);
+    }
+
     #[test]
     fn one_miss_is_held_the_second_stops() {
         let mut g = SampleGuard::new(1, 9.0, 0.0, 8.0, 10.0);
-        let (v, stop) = g.take(&cycle(Some(9.1), Some(0.01)));
+        let (v, stop) = g.take0(&cycle(Some(9.1), Some(0.01)));
         assert_eq!(
             (v.position_mm, v.encoder, stop),
             (9.1, SampleStatus::Ok, None)
         );
-        let (v, stop) = g.take(&cycle(None, Some(0.02)));
+        let (v, stop) = g.take0(&cycle(None, Some(0.02)));
         assert_eq!(
             (v.position_mm, v.encoder, stop),
             (9.1, SampleStatus::Held, None)
         );
         assert!(!v.encoder_valid && v.force_valid);
-        let (v, stop) = g.take(&cycle(None, Some(0.02)));
+        let (v, stop) = g.take0(&cycle(None, Some(0.02)));
         assert_eq!(v.encoder, SampleStatus::Lost);
         assert_eq!(
             stop,
@@ -192,9 +349,34 @@ mod tests {
         // A sample resets the count.
         let mut g = SampleGuard::new(1, 9.0, 0.0, 8.0, 10.0);
         for _ in 0..5 {
-            assert_eq!(g.take(&cycle(None, Some(0.0))).1, None);
-            assert_eq!(g.take(&cycle(Some(9.0), Some(0.0))).1, None);
+            assert_eq!(g.take0(&cycle(None, Some(0.0))).1, None);
+            assert_eq!(g.take0(&cycle(Some(9.0), Some(0.0))).1, None);
         }
+    }
+
+    #[test]
+    fn a_held_position_is_extrapolated_from_the_last_two_samples_inside_the_window() {
+        let mut g = SampleGuard::new(4, 9.0, 0.0, 8.0, 10.0);
+        // The first sample of the run: no slope yet (the setup's position is cycles older), held
+        // as it was.
+        g.take0(&cycle(Some(9.5), Some(0.0)));
+        assert_eq!(g.take0(&cycle(None, Some(0.0))).0.position_mm, 9.5);
+        // 9.5, (missed), 9.7: 0.1 mm per cycle over the gap.
+        g.take0(&cycle(Some(9.7), Some(0.0)));
+        let (v, stop) = g.take0(&cycle(None, Some(0.0)));
+        assert_eq!((v.encoder, stop), (SampleStatus::Held, None));
+        assert!((v.position_mm - 9.8).abs() < 1e-12, "{}", v.position_mm);
+        let (v, _) = g.take0(&cycle(None, Some(0.0)));
+        assert!((v.position_mm - 9.9).abs() < 1e-12, "{}", v.position_mm);
+        // Never beyond the window, however far the slope would carry it.
+        g.take0(&cycle(None, Some(0.0)));
+        let (v, stop) = g.take0(&cycle(None, Some(0.0)));
+        assert_eq!((v.position_mm, stop), (10.0, None));
+        // A sample: the measured position, the slope from the last one over five cycles.
+        let (v, _) = g.take0(&cycle(Some(9.3), Some(0.0)));
+        assert_eq!(v.position_mm, 9.3);
+        let (v, _) = g.take0(&cycle(None, Some(0.0)));
+        assert!((v.position_mm - 9.22).abs() < 1e-12, "{}", v.position_mm);
     }
 
     #[test]
@@ -202,7 +384,7 @@ mod tests {
         let mut g = SampleGuard::new(1, 9.0, 0.0, 8.0, 10.0);
         let mut c = cycle(Some(9.0), Some(0.0));
         c.force.as_mut().unwrap().status = ForceStatus::SENSOR_FAULT;
-        let (v, stop) = g.take(&c);
+        let (v, stop) = g.take0(&c);
         assert_eq!(
             stop,
             Some(StopReason::SensorFaultFlag {
@@ -210,7 +392,7 @@ mod tests {
             })
         );
         assert!(!v.force_valid);
-        let (_, stop) = g.take(&cycle(Some(10.2), Some(0.0)));
+        let (_, stop) = g.take0(&cycle(Some(10.2), Some(0.0)));
         assert!(matches!(
             stop,
             Some(StopReason::PositionOutsideLimits { position_mm, .. }) if position_mm == 10.2
