@@ -13,6 +13,7 @@
 //! | sensor fault flag in the TPDO status | the cycle of the sample | same cycle (0) |
 //! | EMCY from a node | the cycle that drains it (≤ 1 after it arrives) | same cycle |
 //! | position outside the run's window or `TMN?`/`TMX?` | the cycle of the sample | same cycle (0) |
+//! | the law chatters: mean \|Δu\| per sample above 4 V over 0.25 s (`chatter_watch`) | ≈ 90 cycles into chatter of 13.8 V per sample | same cycle (0) |
 //! | encoder stuck: the counts stand still under a drive that moves the slider (`stuck_encoder`) | the 3rd cycle in a row (and ≥ 3 ms) whose counts equal the previous ones after a ≥ 3.5 V same-sign drive | same cycle (0) |
 //! | heartbeat loss | the rx thread after 300 ms of silence (3 heartbeats) | the next cycle |
 //! | serial line closed / write failed / garbage | the cycle the event arrives in (link events are drained before the law and again after the drive) | the first cycle whose law runs after the event arrived: `cycles_to_zero_drive` ≤ 1, at most one law value leaves after it (the write may be impossible: then `#24` cannot go either) |
@@ -74,6 +75,14 @@ pub enum StopReason {
         still_us: u64,
         /// The drive applied over the last of them (V).
         drive_volts: f64,
+    },
+    /// The law's drive chattered: its mean |Δu| per sample over the window passed the limit
+    /// (`runtime/chatter_watch.rs`).
+    Chatter {
+        /// The mean |u_k − u_{k−1}| (V per sample).
+        mean_abs_du_v: f64,
+        /// The window it is averaged over (ms).
+        window_ms: u32,
     },
     /// The force sensor reports overload.
     ForceOverload,
@@ -153,6 +162,7 @@ impl StopReason {
                 sensor: Sensor::Encoder,
             },
             StopReason::PositionOutsideLimits { .. } => RuntimeAbort::Overrun,
+            StopReason::Chatter { .. } => RuntimeAbort::Chatter,
             StopReason::SerialClosed { .. }
             | StopReason::SerialWriteFailed { .. }
             | StopReason::BoxSilent { .. }
@@ -179,6 +189,8 @@ impl StopReason {
                 | StopReason::PositionOutsideLimits { .. }
                 // A retract steered by a stuck encoder runs away the other way.
                 | StopReason::EncoderStuck { .. }
+                // The law that would steer the retract is the one that chatters.
+                | StopReason::Chatter { .. }
                 | StopReason::CanBusError
                 | StopReason::SyncFailed
                 // Nothing is known of a state a panic left behind.
@@ -194,6 +206,7 @@ impl StopReason {
             StopReason::Emcy { .. } => "emcy",
             StopReason::NodeLost { .. } => "node_lost",
             StopReason::EncoderStuck { .. } => "encoder_stuck",
+            StopReason::Chatter { .. } => "chatter",
             StopReason::ForceOverload => "force_overload",
             StopReason::PositionOutsideLimits { .. } => "position_outside_limits",
             StopReason::SerialClosed { .. } => "serial_closed",
@@ -293,6 +306,16 @@ impl fmt::Display for StopText<'_> {
                  the slider",
                 self.ids.name(Node::Encoder),
                 still_us as f64 / 1000.0
+            ),
+            StopReason::Chatter {
+                mean_abs_du_v,
+                window_ms,
+            } => write!(
+                f,
+                "the control chattered: the drive changed by {mean_abs_du_v:.2} V per sample on \
+                 average over {window_ms} ms (limit {:.0} V; a well-damped law: below 1 V) — \
+                 identify the stage (`pum-bridge identify`) and run with --plant and --gains auto",
+                crate::runtime::chatter_watch::LIMIT_V
             ),
             StopReason::ForceOverload => f.write_str("the force sensor reports overload"),
             StopReason::PositionOutsideLimits {

@@ -131,14 +131,14 @@ fn realtime_pace_is_refused_against_a_lockstep_mock_and_auto_matches_it() {
 
 #[test]
 fn a_chattering_run_completes_with_its_verdict_flags_and_exit_3() {
-    // 800 Hz with one sample of delay, compensated: the stable gains are tuned for 1 kHz and
-    // chatter from rail to rail here (the commissioning issue's measurement). The pre-flight
-    // refuses exactly this run (tests/preflight_binary.rs); --no-preflight runs it anyway.
+    // 0.4 samples of delay, uncompensated: the stable gains chatter on the 5 Hz sine (≈ 2.3 V
+    // per sample, above the verdict's 1 V, below the live watch's 4 V, which stops chatter
+    // between the rails: tests/preflight_binary.rs). The pre-flight refuses this run; --no-preflight
+    // runs it anyway, to its end.
     let mock = pum_device_mock::start(MockConfig {
         mode: Mode::Lockstep {
-            apply_delay_samples: 1.0,
+            apply_delay_samples: 0.4,
         },
-        period_s: 1.25e-3,
         ..MockConfig::default()
     })
     .unwrap();
@@ -146,7 +146,7 @@ fn a_chattering_run_completes_with_its_verdict_flags_and_exit_3() {
         &mock,
         Motion::Track { duration_s: 1.0 },
         Timing::Lockstep,
-        &["--rate", "800", "--compensate", "1", "--no-preflight"],
+        &["--compensate", "0", "--no-preflight"],
     );
     let report = run.report();
     assert_eq!(report["completed"], true, "{}", texts(&run.output));
@@ -154,7 +154,7 @@ fn a_chattering_run_completes_with_its_verdict_flags_and_exit_3() {
     assert_eq!(report["preflight"]["verdict"], "overridden");
     let flags = report["verdict"]["flags"].as_array().unwrap();
     assert!(
-        flags.iter().any(|f| f == "chatter") || flags.iter().any(|f| f == "saturated"),
+        flags.iter().any(|f| f == "chatter"),
         "{}",
         report["verdict"]
     );

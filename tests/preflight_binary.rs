@@ -2,7 +2,8 @@
 //! lockstep at 800 Hz with one sample of delay (the case: `pum-mock --rate 800
 //! --apply-delay 1`, `track --rate 800 --compensate 1 --pace free`). Table 1's ITSMAIBC chatters
 //! there: the pre-flight refuses it before any motion (exit 2, the predicted figures in stderr and
-//! report.json); `--no-preflight` runs it (and it chatters, as predicted); `--gains auto` passes
+//! report.json); `--no-preflight` runs it (it chatters, as predicted, and the live chatter watch
+//! stops it); `--gains auto` passes
 //! and runs within the targets, as predicted.
 
 mod runtime_support;
@@ -74,14 +75,30 @@ fn table_1_at_800_hz_with_a_sample_of_delay_is_refused_before_any_motion() {
     assert!(drives.is_empty(), "{drives:?}");
     assert!(!serial.contains("SVO 1 1"));
 
-    // Overridden: it runs, and chatters as predicted (completed, not well behaved: exit 3).
+    // Overridden: it runs, chatters as predicted, and the live chatter watch stops it within a
+    // tenth of a second (runtime/chatter_watch.rs): never a chattering run.
     let out = tmp.path().join("overridden");
     let output = track(&mock, &out, &["--gains", "stable", "--no-preflight"]);
-    assert_eq!(output.status.code(), Some(3), "{}", texts(&output));
+    let text = texts(&output);
+    assert_eq!(output.status.code(), Some(1), "{text}");
+    assert!(text.contains("the control chattered"), "{text}");
     let run = report(&out);
     assert_eq!(run["preflight"]["verdict"], "overridden");
-    let measured = run["chatter_v_per_sample"].as_f64().unwrap();
-    assert!(measured > 5.0, "{run}");
+    assert_eq!(run["stop"]["kind"], "chatter", "{}", run["stop"]);
+    let stopped_at = run["stop"]["t_s"].as_f64().unwrap();
+    assert!(stopped_at < 0.15, "stopped at {stopped_at} s");
+    // The trace shows the chatter it stopped: the drive between the rails, sample to sample.
+    let folder = runtime_support::Folder::read(&out, &[]);
+    let u = &folder.trace.u_volts;
+    let k = run["stop"]["cycle"].as_u64().unwrap() as usize;
+    let jumps = u[k - 40..k]
+        .windows(2)
+        .filter(|w| (w[1] - w[0]).abs() > 10.0)
+        .count();
+    assert!(
+        jumps > 20,
+        "{jumps} jumps over 10 V in the 40 samples before the stop"
+    );
 }
 
 #[test]

@@ -101,13 +101,17 @@ fn a_realtime_run_reports_jitter_latency_and_the_naive_baseline() {
         "{rt}"
     );
     assert_eq!(rt["threads"][1]["priority"], 79);
-    // Auto compensation in realtime pace is the expected delay: the link's (USB: half a frame,
-    // 0.509 ms) and the host's (0.25 ms), the pre-flight's.
+    // Auto compensation in realtime pace for an ESO law is half the expected delay (the link's,
+    // USB: half a frame, 0.509 ms, and the host's 0.25 ms): the delay-aware ESO chatters
+    // over-compensated, and the estimate is an upper end (this run chattered at 9 V per sample
+    // compensating all of it; ITSMAIBC takes all of it: its predictor is not so fragile).
     let c = &folder.run()["compensation"];
     assert!(
-        (c["applied_samples"].as_f64().unwrap() - 0.7587).abs() < 1e-3,
+        (c["applied_samples"].as_f64().unwrap() - 0.7587 / 2.0).abs() < 1e-3,
         "{c}"
     );
+    let du = folder.run()["chatter_v_per_sample"].as_f64().unwrap();
+    assert!(du < 1.0, "mean |du| {du} V per sample");
     // The SYNC → written stamps are in the trace too.
     assert!(
         folder

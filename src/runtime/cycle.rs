@@ -16,6 +16,7 @@ use crossbeam_channel::{Sender, TrySendError};
 use pum_protocols::can::SyncCounter;
 use pum_protocols::gcs::drive::{smo_from_volts, volts_from_smo};
 
+use super::chatter_watch::ChatterWatch;
 use super::deadline::DeadlineClock;
 use super::interrupt;
 use super::sample_guard::{SampleGuard, SampleView};
@@ -130,6 +131,8 @@ struct Output {
     smo: i32,
     u_volts: f64,
     phase: u16,
+    /// The law computed `u_volts` (not a stop's zero, a settle, an open-loop plan).
+    law: bool,
 }
 
 /// The motion phase of a run: owns the I/O, the law and every figure.
@@ -146,6 +149,8 @@ pub struct MotionRun {
     pub(crate) pairing: SamplePairing,
     pub(crate) guard: SampleGuard,
     stuck_encoder: StuckEncoderWatch,
+    /// The law's drive, watched for chatter (chatter_watch.rs).
+    chatter: ChatterWatch,
     pub(crate) metrics: MetricsAccumulator,
     pub(crate) timing: CycleTiming,
     pub(crate) max_cycles: u64,
@@ -255,6 +260,7 @@ impl MotionRun {
             pairing,
             guard,
             stuck_encoder: StuckEncoderWatch::new(),
+            chatter: ChatterWatch::new(1.0 / period.as_secs_f64()),
             metrics,
             timing: CycleTiming::new(period),
             max_cycles,
@@ -486,9 +492,15 @@ impl MotionRun {
             self.fault(k, StopReason::RecordWriteFailed);
         }
 
+        // A law that chatters stops (the average of the drives up to the last cycle's).
+        if let Some(reason) = self.chatter.check() {
+            self.fault(k, reason);
+        }
+
         // 5. Reference and law (or 0 V when stopping).
         let out = self.reference_and_law(k, &view);
         self.stuck_encoder.drove(out.u_volts);
+        self.chatter.drove(out.law.then_some(out.u_volts));
 
         // 6. The output, at once: `SMO 1 v` is written by this thread when the line is free
         //    (write-through, gcs/run_link.rs), else by the writer thread; no answer awaited.
@@ -594,6 +606,7 @@ impl MotionRun {
                 smo: 0,
                 u_volts: 0.0,
                 phase: self.end.settle_phase,
+                law: false,
             };
         }
         let stopping = self.stop.is_some();
@@ -612,6 +625,7 @@ impl MotionRun {
                         smo: 0,
                         u_volts: 0.0,
                         phase: TRACK_STOPPED_PHASE,
+                        law: false,
                     };
                 }
                 let (out, phase) = if k < *experiment_cycles {
@@ -631,6 +645,7 @@ impl MotionRun {
                     smo: out.smo,
                     u_volts: out.u_applied_volts,
                     phase,
+                    law: true,
                 }
             }
             CycleMotion::OpenLoop(drive) => {
@@ -644,6 +659,7 @@ impl MotionRun {
                         smo: 0,
                         u_volts: 0.0,
                         phase: self.end.stopped_phase,
+                        law: false,
                     };
                 }
                 let d = drive.drive(view.position_mm);
@@ -654,6 +670,7 @@ impl MotionRun {
                     smo,
                     u_volts: volts_from_smo(smo),
                     phase: d.phase.index(),
+                    law: false,
                 }
             }
             CycleMotion::Surgery(s) => {
@@ -719,6 +736,7 @@ impl MotionRun {
                         smo: out.smo,
                         u_volts: out.u_applied_volts,
                         phase,
+                        law: true,
                     }
                 } else {
                     let reference_mm = s.step.reference_at(t_s).position_mm;
@@ -728,6 +746,7 @@ impl MotionRun {
                         smo: 0,
                         u_volts: 0.0,
                         phase,
+                        law: false,
                     }
                 }
             }

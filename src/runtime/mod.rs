@@ -17,6 +17,7 @@
 //! - [`preflight`]: the run simulated offline before any motion, refused if the prediction
 //!   diverges, saturates or chatters.
 
+pub mod chatter_watch;
 pub mod cycle;
 pub mod deadline;
 mod error;

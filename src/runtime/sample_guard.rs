@@ -14,7 +14,8 @@
 //!
 //! Both are kept inside the window; the window rule checks the position as measured. The force
 //! is held as it was (it changes slowly, and the procedure's triggers count real samples only).
-//! At most [`MAX_LATE_CYCLES`] of lateness are mended (a longer stall is past any slope).
+//! At most [`MAX_LATE_CYCLES`] are mended either way (a longer stall or gap is past any slope:
+//! the position reached is held).
 
 use pum_protocols::can::{EncoderStatus, ForceStatus, Node};
 
@@ -22,7 +23,7 @@ use super::StopReason;
 use crate::can::CycleSamples;
 use crate::record::SampleStatus;
 
-/// The most lateness a sample is moved back by (cycles).
+/// The most a sample is moved back by its lateness, or a held one on by the slope (cycles).
 pub const MAX_LATE_CYCLES: f64 = 5.0;
 
 /// The shortest span between two samples a slope is taken over (cycles).
@@ -190,7 +191,10 @@ impl SampleGuard {
         if !encoder_valid
             && let (Some(slope), Some((y, at))) = (self.slope_mm_per_cycle, self.last_measured)
         {
-            self.last_position_mm = (y + slope * (now - at)).clamp(self.min_mm, self.max_mm);
+            // Not further than MAX_LATE_CYCLES on: a longer gap (a run that tolerates many
+            // misses) holds the position reached, as a stale slope is no better than none.
+            let ahead = (now - at).min(MAX_LATE_CYCLES);
+            self.last_position_mm = (y + slope * ahead).clamp(self.min_mm, self.max_mm);
         }
         let position_mm = self.last_position_mm;
         (
@@ -377,6 +381,22 @@ mod tests {
         assert_eq!(v.position_mm, 9.3);
         let (v, _) = g.take0(&cycle(None, Some(0.0)));
         assert!((v.position_mm - 9.22).abs() < 1e-12, "{}", v.position_mm);
+    }
+
+    #[test]
+    fn a_long_gap_is_extrapolated_no_further_than_the_bound() {
+        let mut g = SampleGuard::new(100, 8.5, 0.0, 0.0, 20.0);
+        g.take0(&cycle(Some(ramp(0.0)), Some(0.0)));
+        g.take0(&cycle(Some(ramp(1.0)), Some(0.0)));
+        let held: Vec<f64> = (0..20)
+            .map(|_| g.take0(&cycle(None, Some(0.0))).0.position_mm)
+            .collect();
+        let bound = ramp(1.0 + MAX_LATE_CYCLES);
+        assert!((held[3] - ramp(5.0)).abs() < 1e-12, "{held:?}");
+        assert!(
+            held[5..].iter().all(|&p| (p - bound).abs() < 1e-12),
+            "{held:?}"
+        );
     }
 
     #[test]

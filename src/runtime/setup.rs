@@ -433,17 +433,39 @@ fn compensation(
         // The delay the pre-flight expects: the link's and the host's (SYNC → samples → the
         // law → the writer). Compensating only the link's left a quarter sample that the
         // pre-flight's simulation — rightly — saw chatter at 1.8 V per sample with ITSMAIBC.
-        (Compensation::Auto, Pace::Realtime) => (
-            expected.samples.min(MAX_DELAY_SAMPLES),
-            format!(
-                "auto: the expected delay, {:.3} samples: the link's {:.3} ms ({}) and the \
-                 host's {:.3} ms",
-                expected.samples,
+        //
+        // The estimate is an upper end: a pty or a fast adapter adds next to nothing (the mock's
+        // realtime stage: 0.1 samples where the estimate over usb is 0.76). ITSMAIBC's predictor
+        // takes the whole estimate: over-compensated by 0.66 samples it still runs smoothly
+        // (0.1 V per sample on a 5 Hz sine). The delay-aware ESO of the three benchmarks does
+        // not: compensating 0.76 samples of a 0.1-sample delay, each chatters at 7–8 V per
+        // sample, 30–45 % at the rails; compensating half the estimate, each runs at 0.09–0.17 V
+        // per sample whether the delay is 0.1 or 0.76 samples (offline, m663, 1 kHz).
+        (Compensation::Auto, Pace::Realtime) => {
+            let whole = expected.samples.min(MAX_DELAY_SAMPLES);
+            let link = format!(
+                "the link's {:.3} ms ({}) and the host's {:.3} ms",
                 budget.expected_delay_s * 1e3,
                 budget.link,
                 super::preflight::HOST_LATENCY_S * 1e3
-            ),
-        ),
+            );
+            if spec.law == crate::control::LawKind::Itsmaibc {
+                (
+                    whole,
+                    format!("auto: the expected delay, {whole:.3} samples: {link}"),
+                )
+            } else {
+                (
+                    whole / 2.0,
+                    format!(
+                        "auto: half the expected delay, {:.3} of {whole:.3} samples ({link}): the \
+                         delay-aware ESO chatters when it compensates more delay than there is, \
+                         and the estimate is an upper end (a measured delay: --plant)",
+                        whole / 2.0
+                    ),
+                )
+            }
+        }
         (Compensation::Auto, Pace::Free) => match mock_clock {
             Some(MockClock::Lockstep {
                 apply_delay_samples,

@@ -51,6 +51,8 @@ pub enum RuntimeAbort {
     Overrun,
     /// The host failed: a panic in the bridge, or the run's record could not be written.
     HostFault,
+    /// The law's drive chattered between the rails.
+    Chatter,
 }
 
 /// Why a procedure was aborted.
@@ -224,6 +226,7 @@ impl fmt::Display for AbortReason {
                 RuntimeAbort::SensorFault { sensor } => write!(f, "{sensor} fault flag"),
                 RuntimeAbort::Overrun => f.write_str("the cycle missed its deadlines"),
                 RuntimeAbort::HostFault => f.write_str("a fault of the host (panic, record)"),
+                RuntimeAbort::Chatter => f.write_str("the control chattered"),
             },
         }
     }
