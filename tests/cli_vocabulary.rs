@@ -36,7 +36,10 @@ fn options(help: &str) -> BTreeMap<String, Opt> {
     // which mention options too) is no options section.
     let lines: Vec<&str> = help.lines().collect();
     let mut section = Vec::new();
-    let mut i = lines.iter().position(|l| *l == "Options:").expect("an Options: heading");
+    let mut i = lines
+        .iter()
+        .position(|l| *l == "Options:")
+        .expect("an Options: heading");
     while i < lines.len() {
         let body: Vec<&str> = lines[i + 1..]
             .iter()
