@@ -10,7 +10,7 @@ mod runtime_support;
 
 use std::path::{Path, PathBuf};
 
-use runtime_support::{Folder, MockProcess, bridge, strings, texts};
+use runtime_support::{BridgeArgs, Folder, MockProcess, texts};
 
 /// One count of the analog input in N: (10 V / 32767) × (1.5 N / 4 V).
 const ANALOG_STEP_N: f64 = 3.75 / 32767.0;
@@ -19,32 +19,19 @@ fn cia_profile() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/sensors-cia.toml")
 }
 
+/// `track` in free pace, 2 s of a 5 Hz sine of 2 mm into `out`, on `sensors` if given.
 fn track(mock: &MockProcess, out: &Path, sensors: Option<&Path>) -> std::process::Output {
-    let mut args = strings(&[
-        "track",
-        "--port",
-        &mock.serial.display().to_string(),
-        "--link",
-        "usb",
-        "--can",
-        &mock.can_spec(),
-        "--pace",
-        "free",
-        "--wave",
-        "sine",
-        "--freq",
-        "5",
-        "--amp",
-        "2",
-        "--duration",
-        "2",
-        "--out",
-        &out.display().to_string(),
-    ]);
+    let mut args = BridgeArgs::new("track", mock)
+        .opt("--pace", "free")
+        .opt("--wave", "sine")
+        .opt("--freq", 5)
+        .opt("--amp", 2)
+        .opt("--duration", 2)
+        .out(out);
     if let Some(s) = sensors {
-        args.extend(strings(&["--sensors", &s.display().to_string()]));
+        args = args.opt("--sensors", s.display());
     }
-    bridge(&args)
+    args.run()
 }
 
 #[test]
@@ -135,26 +122,19 @@ fn track_on_cia_devices_gives_the_catalogues_tracking_errors() {
     );
 }
 
+/// `surgery` with the shipped procedure in free pace into `out`, on `sensors` if given.
 fn surgery(mock: &MockProcess, out: &Path, sensors: Option<&Path>) -> std::process::Output {
-    let mut args = strings(&[
-        "surgery",
-        "--procedure",
-        concat!(env!("CARGO_MANIFEST_DIR"), "/scripts/vta-surgery.toml"),
-        "--port",
-        &mock.serial.display().to_string(),
-        "--can",
-        &mock.can_spec(),
-        "--link",
-        "usb",
-        "--pace",
-        "free",
-        "--out",
-        &out.display().to_string(),
-    ]);
+    let mut args = BridgeArgs::new("surgery", mock)
+        .opt(
+            "--procedure",
+            concat!(env!("CARGO_MANIFEST_DIR"), "/scripts/vta-surgery.toml"),
+        )
+        .opt("--pace", "free")
+        .out(out);
     if let Some(s) = sensors {
-        args.extend(strings(&["--sensors", &s.display().to_string()]));
+        args = args.opt("--sensors", s.display());
     }
-    bridge(&args)
+    args.run()
 }
 
 #[test]

@@ -17,7 +17,7 @@ use std::time::{Duration, Instant};
 
 use pum_bridge::runtime::setup::{PAUSE_AFTER_ENV, SetupStage};
 use pum_device_mock::{MockConfig, MockHandle, Mode, Scenario};
-use runtime_support::{CHILD_TIMEOUT, bridge_exe};
+use runtime_support::{BridgeArgs, CHILD_TIMEOUT, bridge_exe};
 
 /// What was left after a run that a SIGINT hit.
 struct Interrupted {
@@ -27,16 +27,13 @@ struct Interrupted {
     report: serde_json::Value,
 }
 
-/// Runs `pum-bridge ARGS` against `mock` with the setup held after `stage`, and sends SIGINT
-/// when the bridge says it holds there.
-fn interrupt_at(mock: &MockHandle, stage: SetupStage, command: &[&str]) -> Interrupted {
+/// Runs `pum-bridge ARGS --out DIR` with the setup held after `stage`, and sends SIGINT when
+/// the bridge says it holds there.
+fn interrupt_at(args: BridgeArgs, stage: SetupStage) -> Interrupted {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("run");
     let mut child = Command::new(bridge_exe())
-        .args(command)
-        .args(["--port", &mock.serial_path().display().to_string()])
-        .args(["--link", "usb", "--can", &mock.can_spec()])
-        .args(["--out", &out.display().to_string()])
+        .args(args.out(&out).args())
         .env("RUST_LOG", "info")
         .env(PAUSE_AFTER_ENV, stage.name())
         .stdout(Stdio::null())
@@ -111,17 +108,14 @@ fn assert_nothing_moved(mock: &MockHandle, run: &Interrupted, stage: SetupStage)
     assert!(truth.len() <= 3, "{what}: {} SYNCs", truth.len());
 }
 
-const TRACK: [&str; 9] = [
-    "track",
-    "--wave",
-    "sine",
-    "--freq",
-    "5",
-    "--amp",
-    "2",
-    "--duration",
-    "2",
-];
+/// The track every case runs against `mock`: 2 s of a 5 Hz sine of 2 mm.
+fn track(mock: &MockHandle) -> BridgeArgs {
+    BridgeArgs::new("track", mock)
+        .opt("--wave", "sine")
+        .opt("--freq", 5)
+        .opt("--amp", 2)
+        .opt("--duration", 2)
+}
 
 #[test]
 fn a_sigint_at_any_stage_of_a_track_setup_moves_nothing() {
@@ -137,7 +131,7 @@ fn a_sigint_at_any_stage_of_a_track_setup_moves_nothing() {
             ..MockConfig::default()
         })
         .expect("mock");
-        let run = interrupt_at(&mock, stage, &TRACK);
+        let run = interrupt_at(track(&mock), stage);
         assert_nothing_moved(&mock, &run, stage);
         println!("track, SIGINT after {}: nothing moved", stage.name());
     }
@@ -154,12 +148,9 @@ fn a_sigint_during_the_naive_baseline_ends_it_at_once() {
     .expect("mock");
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("run");
+    let args = track(&mock).opt("--naive-baseline-s", 60).out(&out);
     let mut child = Command::new(bridge_exe())
-        .args(TRACK)
-        .args(["--naive-baseline-s", "60"])
-        .args(["--port", &mock.serial_path().display().to_string()])
-        .args(["--link", "usb", "--can", &mock.can_spec()])
-        .args(["--out", &out.display().to_string()])
+        .args(args.args())
         .env("RUST_LOG", "info")
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
@@ -207,7 +198,8 @@ fn a_sigint_at_any_stage_of_a_surgery_setup_moves_nothing() {
             ..MockConfig::default()
         })
         .expect("mock");
-        let run = interrupt_at(&mock, stage, &["surgery", "--procedure", procedure]);
+        let surgery = BridgeArgs::new("surgery", &mock).opt("--procedure", procedure);
+        let run = interrupt_at(surgery, stage);
         assert_nothing_moved(&mock, &run, stage);
         assert!(
             run.report["surgery"].is_null(),

@@ -12,7 +12,9 @@
 
 mod fault_support;
 
-use fault_support::{Motion, Timing, assert_completed, bridge, run, run_against, strings, texts};
+use fault_support::{
+    BridgeArgs, Motion, Timing, assert_completed, bridge, run, run_against, strings, texts,
+};
 use pum_device_mock::{MockConfig, Mode};
 
 #[test]
@@ -67,19 +69,10 @@ fn free_pace_is_refused_against_a_box_on_the_wall_clock() {
     })
     .unwrap();
     let tmp = tempfile::tempdir().unwrap();
-    let out = bridge(&strings(&[
-        "track",
-        "--port",
-        &mock.serial_path().display().to_string(),
-        "--link",
-        "usb",
-        "--can",
-        &mock.can_spec(),
-        "--pace",
-        "free",
-        "--out",
-        &tmp.path().join("run").display().to_string(),
-    ]));
+    let out = BridgeArgs::new("track", &mock)
+        .opt("--pace", "free")
+        .out(&tmp.path().join("run"))
+        .run();
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{}", texts(&out));
     assert!(
@@ -94,26 +87,16 @@ fn free_pace_is_refused_against_a_box_on_the_wall_clock() {
 fn realtime_pace_is_refused_against_a_lockstep_mock_and_auto_matches_it() {
     let mock = pum_device_mock::start(MockConfig::default()).unwrap();
     let tmp = tempfile::tempdir().unwrap();
-    let args = |pace: Option<&str>, dir: &str| {
-        let mut a = strings(&[
-            "track",
-            "--port",
-            &mock.serial_path().display().to_string(),
-            "--link",
-            "usb",
-            "--can",
-            &mock.can_spec(),
-            "--duration",
-            "0.2",
-            "--out",
-            &tmp.path().join(dir).display().to_string(),
-        ]);
+    let track = |pace: Option<&str>, dir: &str| {
+        let mut args = BridgeArgs::new("track", &mock)
+            .opt("--duration", 0.2)
+            .out(&tmp.path().join(dir));
         if let Some(p) = pace {
-            a.extend(strings(&["--pace", p]));
+            args = args.opt("--pace", p);
         }
-        a
+        args.run()
     };
-    let out = bridge(&args(Some("realtime"), "a"));
+    let out = track(Some("realtime"), "a");
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{}", texts(&out));
     assert!(
@@ -121,7 +104,7 @@ fn realtime_pace_is_refused_against_a_lockstep_mock_and_auto_matches_it() {
         "{stderr}"
     );
     // The default, `auto`, runs it in free pace to the end.
-    let out = bridge(&args(None, "b"));
+    let out = track(None, "b");
     assert_eq!(out.status.code(), Some(0), "{}", texts(&out));
     let report: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(tmp.path().join("b/report.json")).unwrap())
@@ -178,6 +161,15 @@ fn a_chattering_run_completes_with_its_verdict_flags_and_exit_3() {
 #[test]
 fn bad_arguments_make_no_run_folder() {
     let tmp = tempfile::tempdir().unwrap();
+    // No box and no bus exist at these paths: the arguments are refused before either is looked
+    // for, and before the folder is made.
+    let track_nowhere = || {
+        BridgeArgs::at(
+            "track",
+            "/dev/pum-absent-box",
+            "slcan:/dev/pum-absent-adapter",
+        )
+    };
     for (flag, value, says) in [
         ("--rate", "0", "--rate 0 Hz"),
         ("--duration", "0", "--duration 0 s"),
@@ -186,19 +178,7 @@ fn bad_arguments_make_no_run_folder() {
         ("--compensate", "9", "delay"),
     ] {
         let dir = tmp.path().join(format!("run{flag}"));
-        // No box and no bus exist at these paths: the arguments are refused before either is
-        // looked for, and before the folder is made.
-        let out = bridge(&strings(&[
-            "track",
-            "--port",
-            "/dev/pum-absent-box",
-            "--can",
-            "slcan:/dev/pum-absent-adapter",
-            flag,
-            value,
-            "--out",
-            &dir.display().to_string(),
-        ]));
+        let out = track_nowhere().opt(flag, value).out(&dir).run();
         let stderr = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(2), "{flag} {value}: {stderr}");
         assert!(stderr.contains(says), "{flag} {value}: {stderr}");
@@ -206,17 +186,7 @@ fn bad_arguments_make_no_run_folder() {
     }
     // A rate the link cannot carry is refused the same way (115200 baud, 1 kHz).
     let dir = tmp.path().join("budget");
-    let out = bridge(&strings(&[
-        "track",
-        "--port",
-        "/dev/pum-absent-box",
-        "--baud",
-        "115200",
-        "--can",
-        "slcan:/dev/pum-absent-adapter",
-        "--out",
-        &dir.display().to_string(),
-    ]));
+    let out = track_nowhere().opt("--baud", 115200).out(&dir).run();
     assert_eq!(out.status.code(), Some(2), "{}", texts(&out));
     assert!(!dir.exists());
 }
@@ -227,21 +197,11 @@ fn overwrite_replaces_an_earlier_run_folder_and_nothing_else() {
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path().join("run");
     let track = |extra: &[&str]| {
-        let mut a = strings(&[
-            "track",
-            "--port",
-            &mock.serial_path().display().to_string(),
-            "--link",
-            "usb",
-            "--can",
-            &mock.can_spec(),
-            "--duration",
-            "0.2",
-            "--out",
-            &dir.display().to_string(),
-        ]);
-        a.extend(strings(extra));
-        bridge(&a)
+        BridgeArgs::new("track", &mock)
+            .opt("--duration", 0.2)
+            .out(&dir)
+            .extend(extra)
+            .run()
     };
     assert_eq!(track(&[]).status.code(), Some(0));
     let again = track(&[]);
@@ -282,15 +242,9 @@ fn swapped_ports_are_named_and_leave_the_box_ready_for_the_next_probe() {
     let adapter = mock.can_spec();
     let adapter_path = adapter.strip_prefix("slcan:").unwrap().to_owned();
     let probe = |port: &str, can: &str| {
-        bridge(&strings(&[
-            "probe",
-            "--port",
-            port,
-            "--can",
-            can,
-            "--measure-s",
-            "0.2",
-        ]))
+        BridgeArgs::at("probe", port, can)
+            .opt("--measure-s", 0.2)
+            .run()
     };
     // The adapter's port as the box's, the box's as the adapter's.
     let out = probe(&adapter_path, &format!("slcan:{box_port}"));

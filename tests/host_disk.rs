@@ -14,7 +14,7 @@ mod fault_support;
 use std::path::Path;
 use std::process::{Command, Output};
 
-use fault_support::probe_applied_drive;
+use fault_support::{BridgeArgs, probe_applied_drive};
 use pum_device_mock::MockConfig;
 
 /// Mounts a tmpfs of `size` at DIR inside a new mount namespace, optionally fills it once
@@ -69,25 +69,13 @@ fn on_small_disk(size: &str, fill_at: u64, args: impl Fn(&Path) -> Vec<String>) 
     out
 }
 
+/// `track` against `mock` at `--freq 5` for `duration_s` s, into DIR/run.
 fn track(mock: &pum_device_mock::MockHandle, dir: &Path, duration_s: &str) -> Vec<String> {
-    [
-        "track",
-        "--port",
-        &mock.serial_path().display().to_string(),
-        "--link",
-        "usb",
-        "--can",
-        &mock.can_spec(),
-        "--freq",
-        "5",
-        "--duration",
-        duration_s,
-        "--out",
-        &dir.join("run").display().to_string(),
-    ]
-    .iter()
-    .map(|s| s.to_string())
-    .collect()
+    BridgeArgs::new("track", mock)
+        .opt("--freq", 5)
+        .opt("--duration", duration_s)
+        .out(&dir.join("run"))
+        .into_vec()
 }
 
 #[test]

@@ -21,14 +21,14 @@ use std::process::{Child, Command, Stdio};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
-use fault_support::probe_applied_drive;
+use fault_support::{BridgeArgs, probe_applied_drive};
 use pum_device_mock::{MockConfig, MockHandle, Mode, Scenario};
 
 fn bridge_exe() -> PathBuf {
     PathBuf::from(env!("CARGO_BIN_EXE_pum-bridge"))
 }
 
-/// A bridge run in progress against `mock`, its stderr collected.
+/// A bridge run in progress, its stderr collected.
 struct Running {
     child: Child,
     stderr: std::thread::JoinHandle<String>,
@@ -37,14 +37,12 @@ struct Running {
     _tmp: tempfile::TempDir,
 }
 
-fn start(mock: &MockHandle, command: &[&str], env: &[(&str, &str)]) -> Running {
+/// Starts `pum-bridge ARGS --out DIR` with `env`.
+fn start(args: BridgeArgs, env: &[(&str, &str)]) -> Running {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("run");
     let mut cmd = Command::new(bridge_exe());
-    cmd.args(command)
-        .args(["--port", &mock.serial_path().display().to_string()])
-        .args(["--link", "usb", "--can", &mock.can_spec()])
-        .args(["--out", &out.display().to_string()])
+    cmd.args(args.out(&out).args())
         .env("RUST_LOG", "info")
         .stdout(Stdio::null())
         .stderr(Stdio::piped());
@@ -151,17 +149,15 @@ fn assert_guard_acted(mock: &MockHandle, stderr: &str, out: &Path) {
     assert!(log.contains("wrote SMO 1 0 and #24"), "{log}");
 }
 
-const TRACK: [&str; 9] = [
-    "track",
-    "--wave",
-    "sine",
-    "--freq",
-    "1",
-    "--amp",
-    "2",
-    "--duration",
-    "60",
-];
+/// A track against `mock` that is still running when the test ends it: 60 s of a 1 Hz sine of
+/// 2 mm.
+fn track(mock: &MockHandle) -> BridgeArgs {
+    BridgeArgs::new("track", mock)
+        .opt("--wave", "sine")
+        .opt("--freq", 1)
+        .opt("--amp", 2)
+        .opt("--duration", 60)
+}
 
 fn kill9(child: &Child) -> Instant {
     // SAFETY: kill(2) on our own child.
@@ -172,7 +168,7 @@ fn kill9(child: &Child) -> Instant {
 #[test]
 fn a_killed_lockstep_track_leaves_the_motor_at_0_v() {
     let mock = pum_device_mock::start(MockConfig::default()).unwrap();
-    let mut run = start(&mock, &TRACK, &[]);
+    let mut run = start(track(&mock), &[]);
     run.wait_for_motion(&mock, 500);
     // The slider is driven when the bridge dies: the last drives were not zero.
     let killed = kill9(&run.child);
@@ -208,22 +204,11 @@ fn a_killed_realtime_track_leaves_the_motor_at_0_v() {
         .unwrap();
         // A slow wave with PID + ESO and a generous miss tolerance: on a loaded machine a 1 kHz
         // realtime loop stalls now and then, and this test is about the kill, not about that.
-        let run = start(
-            &mock,
-            &[
-                &TRACK[..],
-                &[
-                    "--controller",
-                    "pid_eso",
-                    "--max-consecutive-misses",
-                    "1000",
-                ],
-                &["--naive-baseline-s", "0"],
-            ]
-            .concat(),
-            &[],
-        );
-        let mut run = run;
+        let args = track(&mock)
+            .opt("--controller", "pid_eso")
+            .opt("--max-consecutive-misses", 1000)
+            .opt("--naive-baseline-s", 0);
+        let mut run = start(args, &[]);
         if !run.try_wait_for_motion(&mock, 300) {
             continue;
         }
@@ -251,7 +236,8 @@ fn a_killed_surgery_leaves_the_motor_at_0_v() {
     })
     .unwrap();
     let procedure = concat!(env!("CARGO_MANIFEST_DIR"), "/scripts/vta-surgery.toml");
-    let mut run = start(&mock, &["surgery", "--procedure", procedure], &[]);
+    let surgery = BridgeArgs::new("surgery", &mock).opt("--procedure", procedure);
+    let mut run = start(surgery, &[]);
     run.wait_for_motion(&mock, 400);
     let killed = kill9(&run.child);
     wait_for_stop_all(&mock, 1, killed);
@@ -263,7 +249,7 @@ fn a_killed_surgery_leaves_the_motor_at_0_v() {
 #[test]
 fn a_panic_in_the_cycle_thread_stops_the_motor_and_names_the_panic() {
     let mock = pum_device_mock::start(MockConfig::default()).unwrap();
-    let run = start(&mock, &TRACK, &[("PUM_BRIDGE_INJECT", "panic:400")]);
+    let run = start(track(&mock), &[("PUM_BRIDGE_INJECT", "panic:400")]);
     let (status, stderr, out, _tmp) = run.wait();
     assert_eq!(status, Some(1), "{stderr}");
     let line = stderr
@@ -287,7 +273,7 @@ fn a_panic_in_the_cycle_thread_stops_the_motor_and_names_the_panic() {
 #[test]
 fn a_crash_nothing_in_the_process_survives_is_caught_by_the_guard() {
     let mock = pum_device_mock::start(MockConfig::default()).unwrap();
-    let run = start(&mock, &TRACK, &[("PUM_BRIDGE_INJECT", "abort:400")]);
+    let run = start(track(&mock), &[("PUM_BRIDGE_INJECT", "abort:400")]);
     let since = Instant::now();
     let (status, stderr, out, _tmp) = run.wait();
     assert_eq!(status, None, "SIGABRT:\n{stderr}");

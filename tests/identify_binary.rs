@@ -6,7 +6,7 @@
 mod runtime_support;
 
 use pum_bridge::plant::PlantFile;
-use runtime_support::{MockProcess, bridge, strings, texts};
+use runtime_support::{BridgeArgs, MockProcess, texts};
 
 /// A stage of this test's own: a heavier tool than m663's, a weaker motor, more friction,
 /// a narrower hysteresis, slower heat.
@@ -48,17 +48,7 @@ substeps_per_sample = 20
 
 /// `pum-bridge identify` against `mock` over USB into `out`.
 fn identify(mock: &MockProcess, out: &std::path::Path) -> std::process::Output {
-    bridge(&strings(&[
-        "identify",
-        "--port",
-        &mock.serial.display().to_string(),
-        "--link",
-        "usb",
-        "--can",
-        &mock.can_spec(),
-        "--out",
-        &out.display().to_string(),
-    ]))
+    BridgeArgs::new("identify", mock).out(out).run()
 }
 
 fn relative(got: f64, want: f64) -> f64 {
@@ -137,29 +127,15 @@ fn identify_recovers_a_profile_the_test_wrote_and_its_plant_file_drives_track() 
     assert_eq!(plant.delay.unwrap().rate_hz, 1000.0);
     let mock = MockProcess::start(&["--profile", &profile_arg, "--apply-delay", "1"]);
     let run_dir = tmp.path().join("track");
-    let output = bridge(&strings(&[
-        "track",
-        "--port",
-        &mock.serial.display().to_string(),
-        "--link",
-        "usb",
-        "--can",
-        &mock.can_spec(),
-        "--plant",
-        &plant_path.display().to_string(),
-        "--gains",
-        "auto",
-        "--wave",
-        "sine",
-        "--freq",
-        "5",
-        "--amp",
-        "2",
-        "--duration",
-        "2",
-        "--out",
-        &run_dir.display().to_string(),
-    ]));
+    let output = BridgeArgs::new("track", &mock)
+        .opt("--plant", plant_path.display())
+        .opt("--gains", "auto")
+        .opt("--wave", "sine")
+        .opt("--freq", 5)
+        .opt("--amp", 2)
+        .opt("--duration", 2)
+        .out(&run_dir)
+        .run();
     assert_eq!(output.status.code(), Some(0), "{}", texts(&output));
     let run = &json(&run_dir.join("report.json"))["runs"][0];
     let applied = run["compensation"]["applied_samples"].as_f64().unwrap();

@@ -24,8 +24,8 @@ use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use runtime_support::{
-    CHILD_TIMEOUT, MockProcess, assert_cycles_equal_trace, assert_row_equals_message, bridge,
-    bridge_exe, read_mcap, strings, texts, wait,
+    BridgeArgs, CHILD_TIMEOUT, MockProcess, assert_cycles_equal_trace, assert_row_equals_message,
+    bridge, bridge_exe, read_mcap, texts, wait,
 };
 use tungstenite::client::IntoClientRequest;
 use tungstenite::stream::MaybeTlsStream;
@@ -35,21 +35,11 @@ type Socket = WebSocket<MaybeTlsStream<TcpStream>>;
 
 /// `track` against `mock`, lockstep, `duration` s of a 5 Hz sine, into `out`.
 fn track_args(mock: &MockProcess, out: &Path, duration: &str) -> Vec<String> {
-    strings(&[
-        "track",
-        "--port",
-        &mock.serial.display().to_string(),
-        "--link",
-        "usb",
-        "--can",
-        &mock.can_spec(),
-        "--pace",
-        "free",
-        "--duration",
-        duration,
-        "--out",
-        &out.display().to_string(),
-    ])
+    BridgeArgs::new("track", mock)
+        .opt("--pace", "free")
+        .opt("--duration", duration)
+        .out(out)
+        .into_vec()
 }
 
 /// Starts `pum-bridge ARGS --live 127.0.0.1:0` and returns it with the URL from its first line.

@@ -7,36 +7,22 @@
 
 mod runtime_support;
 
-use runtime_support::{MockProcess, bridge, strings, texts};
+use runtime_support::{BridgeArgs, MockProcess, texts};
 
+/// `track` at 800 Hz compensating one sample, free pace, 3 s of a 1 Hz sine of 2 mm into `out`,
+/// then `extra`.
 fn track(mock: &MockProcess, out: &std::path::Path, extra: &[&str]) -> std::process::Output {
-    let mut args = strings(&[
-        "track",
-        "--port",
-        &mock.serial.display().to_string(),
-        "--link",
-        "usb",
-        "--can",
-        &mock.can_spec(),
-        "--rate",
-        "800",
-        "--compensate",
-        "1",
-        "--pace",
-        "free",
-        "--wave",
-        "sine",
-        "--freq",
-        "1",
-        "--amp",
-        "2",
-        "--duration",
-        "3",
-        "--out",
-        &out.display().to_string(),
-    ]);
-    args.extend(strings(extra));
-    bridge(&args)
+    BridgeArgs::new("track", mock)
+        .opt("--rate", 800)
+        .opt("--compensate", 1)
+        .opt("--pace", "free")
+        .opt("--wave", "sine")
+        .opt("--freq", 1)
+        .opt("--amp", 2)
+        .opt("--duration", 3)
+        .out(out)
+        .extend(extra)
+        .run()
 }
 
 fn report(dir: &std::path::Path) -> serde_json::Value {
@@ -118,33 +104,18 @@ fn realtime_rs232_at_800_hz_table_1_is_refused_and_auto_passes_the_preflight() {
     let tmp = tempfile::tempdir().unwrap();
     let run = |name: &str, gains: &str| {
         let out = tmp.path().join(name);
-        let output = bridge(&strings(&[
-            "track",
-            "--port",
-            &mock.serial.display().to_string(),
-            "--link",
-            "rs232:115200",
-            "--can",
-            &mock.can_spec(),
-            "--rate",
-            "800",
-            "--wave",
-            "sine",
-            "--freq",
-            "1",
-            "--amp",
-            "2",
-            "--duration",
-            "2",
-            "--naive-baseline-s",
-            "0",
-            "--max-consecutive-misses",
-            "5",
-            "--gains",
-            gains,
-            "--out",
-            &out.display().to_string(),
-        ]));
+        let output = BridgeArgs::without_link("track", &mock)
+            .opt("--link", "rs232:115200")
+            .opt("--rate", 800)
+            .opt("--wave", "sine")
+            .opt("--freq", 1)
+            .opt("--amp", 2)
+            .opt("--duration", 2)
+            .opt("--naive-baseline-s", 0)
+            .opt("--max-consecutive-misses", 5)
+            .opt("--gains", gains)
+            .out(&out)
+            .run();
         (output, report(&out))
     };
     let (output, r) = run("stable", "stable");
@@ -173,25 +144,13 @@ fn a_long_run_that_winds_up_is_refused_and_a_forgetting_adaptation_runs_it() {
     let mock = MockProcess::start(&[]);
     let tmp = tempfile::tempdir().unwrap();
     let long = |out: &std::path::Path, extra: &[&str]| {
-        let mut args = strings(&[
-            "track",
-            "--port",
-            &mock.serial.display().to_string(),
-            "--link",
-            "usb",
-            "--can",
-            &mock.can_spec(),
-            "--pace",
-            "free",
-            "--freq",
-            "1",
-            "--duration",
-            "200",
-            "--out",
-            &out.display().to_string(),
-        ]);
-        args.extend(strings(extra));
-        bridge(&args)
+        BridgeArgs::new("track", &mock)
+            .opt("--pace", "free")
+            .opt("--freq", 1)
+            .opt("--duration", 200)
+            .out(out)
+            .extend(extra)
+            .run()
     };
     let out = tmp.path().join("dead-zone");
     let output = long(&out, &[]);

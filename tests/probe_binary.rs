@@ -6,38 +6,22 @@ mod can_support;
 mod driver_support;
 mod runtime_support;
 
-use std::process::Output;
 use std::sync::atomic::Ordering;
 
 use can_support::{Acks, SlcanPeer};
 use driver_support::ReactiveBox;
-use runtime_support::{bridge, strings};
-
-/// `pum-bridge probe ARGS`, killed if it takes longer than the shared child timeout.
-fn probe(args: &[&str]) -> Output {
-    let mut all = strings(&["probe"]);
-    all.extend(strings(args));
-    bridge(&all)
-}
+use runtime_support::BridgeArgs;
 
 #[test]
 fn probe_exits_0_with_a_json_object_when_the_box_and_both_sensors_answer() {
     let gcs = ReactiveBox::start();
     let can = SlcanPeer::start(Acks::Cr);
-    let port = gcs.path.display().to_string();
-    let spec = can.spec();
     // RS-232 at the factory baud, said explicitly (a pty alone is taken as usb: probe_mock.rs).
-    let out = probe(&[
-        "--port",
-        &port,
-        "--baud",
-        "115200",
-        "--can",
-        &spec,
-        "--json",
-        "--measure-s",
-        "0.5",
-    ]);
+    let out = BridgeArgs::at("probe", &gcs.path, &can.spec())
+        .opt("--baud", 115200)
+        .flag("--json")
+        .opt("--measure-s", 0.5)
+        .run();
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert_eq!(
         out.status.code(),
@@ -90,18 +74,10 @@ fn probe_exits_0_with_a_json_object_when_the_box_and_both_sensors_answer() {
 fn probe_prints_a_table_by_default() {
     let gcs = ReactiveBox::start();
     let can = SlcanPeer::start(Acks::Cr);
-    let port = gcs.path.display().to_string();
-    let spec = can.spec();
-    let out = probe(&[
-        "--port",
-        &port,
-        "--can",
-        &spec,
-        "--link",
-        "usb",
-        "--measure-s",
-        "0.2",
-    ]);
+    let out = BridgeArgs::at("probe", &gcs.path, &can.spec())
+        .opt("--link", "usb")
+        .opt("--measure-s", 0.2)
+        .run();
     let stdout = String::from_utf8_lossy(&out.stdout);
     println!("{stdout}");
     assert_eq!(out.status.code(), Some(0), "{stdout}");
@@ -123,15 +99,9 @@ fn probe_prints_a_table_by_default() {
 #[test]
 fn probe_against_a_missing_port_exits_1_naming_it() {
     let can = SlcanPeer::start(Acks::Cr);
-    let spec = can.spec();
-    let out = probe(&[
-        "--port",
-        "/dev/ttyNOPE-pum-probe",
-        "--can",
-        &spec,
-        "--measure-s",
-        "0.2",
-    ]);
+    let out = BridgeArgs::at("probe", "/dev/ttyNOPE-pum-probe", &can.spec())
+        .opt("--measure-s", 0.2)
+        .run();
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(1), "{stderr}");
     assert!(
@@ -153,17 +123,10 @@ fn probe_names_a_silent_sensor_and_what_to_check() {
     can.switches
         .mute_force_heartbeat
         .store(true, Ordering::Relaxed);
-    let port = gcs.path.display().to_string();
-    let spec = can.spec();
-    let out = probe(&[
-        "--port",
-        &port,
-        "--can",
-        &spec,
-        "--json",
-        "--measure-s",
-        "0.2",
-    ]);
+    let out = BridgeArgs::at("probe", &gcs.path, &can.spec())
+        .flag("--json")
+        .opt("--measure-s", 0.2)
+        .run();
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(1), "{stderr}");
     assert!(
@@ -187,15 +150,9 @@ fn probe_names_a_missing_can_interface_or_kernel_can() {
         .map(|_: socketcan::CanSocket| ())
         .is_ok();
     let gcs = ReactiveBox::start();
-    let port = gcs.path.display().to_string();
-    let out = probe(&[
-        "--port",
-        &port,
-        "--can",
-        "socketcan:pumabsent0",
-        "--measure-s",
-        "0.2",
-    ]);
+    let out = BridgeArgs::at("probe", &gcs.path, "socketcan:pumabsent0")
+        .opt("--measure-s", 0.2)
+        .run();
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(1), "{stderr}");
     let expected = if has_can {
@@ -209,22 +166,16 @@ fn probe_names_a_missing_can_interface_or_kernel_can() {
 
 #[test]
 fn bad_arguments_exit_2_with_what_is_wrong() {
-    let out = probe(&["--port", "/dev/x", "--can", "vcan0"]);
+    let out = BridgeArgs::at("probe", "/dev/x", "vcan0").run();
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{stderr}");
     assert!(
         stderr.contains("expected socketcan:IFACE or slcan:PATH[@BAUD]"),
         "{stderr}"
     );
-    let out = probe(&[
-        "--port",
-        "/dev/x",
-        "--can",
-        "slcan:/dev/y",
-        "--baud",
-        "9600",
-        "--link",
-        "usb",
-    ]);
+    let out = BridgeArgs::at("probe", "/dev/x", "slcan:/dev/y")
+        .opt("--baud", 9600)
+        .opt("--link", "usb")
+        .run();
     assert_eq!(out.status.code(), Some(2));
 }

@@ -7,26 +7,16 @@ mod runtime_support;
 
 use std::path::Path;
 
-use runtime_support::{MockProcess, bridge, strings, texts};
+use runtime_support::{BridgeArgs, MockProcess, texts};
 
 fn probe(mock: &MockProcess, profile: &Path, json: bool) -> std::process::Output {
-    let mut args = strings(&[
-        "probe",
-        "--port",
-        &mock.serial.display().to_string(),
-        "--link",
-        "usb",
-        "--can",
-        &mock.can_spec(),
-        "--sensors",
-        &profile.display().to_string(),
-        "--measure-s",
-        "0.2",
-    ]);
+    let mut args = BridgeArgs::new("probe", mock)
+        .opt("--sensors", profile.display())
+        .opt("--measure-s", 0.2);
     if json {
-        args.push("--json".into());
+        args = args.flag("--json");
     }
-    bridge(&args)
+    args.run()
 }
 
 fn cia_text() -> String {

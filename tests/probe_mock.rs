@@ -2,19 +2,10 @@
 //! test's process; the binary opens its ptys like a box and an adapter): exit 0 and one JSON
 //! object with every field; a missing port exits 1 and names it; a box that falls silent exits 1.
 
-use std::process::Output;
-
 use pum_device_mock::{Fault, MockConfig, MockHandle};
 
 mod runtime_support;
-use runtime_support::{bridge, strings};
-
-/// `pum-bridge probe ARGS`, killed if it takes longer than the shared child timeout.
-fn probe(args: &[&str]) -> Output {
-    let mut all = strings(&["probe"]);
-    all.extend(strings(args));
-    bridge(&all)
-}
+use runtime_support::BridgeArgs;
 
 fn mock(faults: &[&str]) -> MockHandle {
     pum_device_mock::start(MockConfig {
@@ -27,9 +18,7 @@ fn mock(faults: &[&str]) -> MockHandle {
 #[test]
 fn probe_against_the_mock_exits_0_with_every_field() {
     let handle = mock(&[]);
-    let port = handle.serial_path().display().to_string();
-    let can = handle.can_spec();
-    let out = probe(&["--port", &port, "--link", "usb", "--can", &can, "--json"]);
+    let out = BridgeArgs::new("probe", &handle).flag("--json").run();
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert_eq!(
         out.status.code(),
@@ -78,15 +67,9 @@ fn probe_against_the_mock_exits_0_with_every_field() {
 #[test]
 fn probe_against_a_missing_port_exits_1_and_names_it() {
     let handle = mock(&[]);
-    let can = handle.can_spec();
-    let out = probe(&[
-        "--port",
-        "/dev/ttyUSB-pum-missing",
-        "--can",
-        &can,
-        "--measure-s",
-        "0.2",
-    ]);
+    let out = BridgeArgs::at("probe", "/dev/ttyUSB-pum-missing", &handle.can_spec())
+        .opt("--measure-s", 0.2)
+        .run();
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(1), "{stderr}");
     assert!(
@@ -99,12 +82,12 @@ fn probe_against_a_missing_port_exits_1_and_names_it() {
 #[test]
 fn probe_against_a_silent_box_exits_1_and_says_what_to_check() {
     let handle = mock(&["box-silent:after=0.0"]);
-    let port = handle.serial_path().display().to_string();
-    let can = handle.can_spec();
-    let out = probe(&["--port", &port, "--can", &can, "--measure-s", "0.2"]);
+    // No --link: the mock's pty is taken as usb, what the mock emulates, and said so.
+    let out = BridgeArgs::without_link("probe", &handle)
+        .opt("--measure-s", 0.2)
+        .run();
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(1), "{stderr}");
-    // No --link: the mock's pty is taken as usb, what the mock emulates, and said so.
     assert!(
         stderr.contains("link: usb (the port is a pty, as pum-mock's, which emulates usb"),
         "{stderr}"

@@ -12,7 +12,7 @@ use std::path::Path;
 
 use pum_bridge::report::run_report::{DemoReport, RunReport};
 use pum_bridge::soak::SoakReport;
-use runtime_support::{MockProcess, assert_follows_schema, bridge, strings, texts};
+use runtime_support::{BridgeArgs, MockProcess, assert_follows_schema, bridge, strings, texts};
 
 fn schema_text<T: schemars::JsonSchema>() -> String {
     serde_json::to_string_pretty(&schemars::schema_for!(T)).unwrap() + "\n"
@@ -55,28 +55,18 @@ fn the_schemas_in_docs_are_the_report_types() {
     }
 }
 
+/// `track` in free pace (the link found by the bridge), `duration_s` of a 5 Hz sine of 1 mm into
+/// `out`, then `extra`.
 fn track(mock: &MockProcess, out: &Path, duration_s: &str, extra: &[&str]) -> std::process::Output {
-    let mut args = strings(&[
-        "track",
-        "--port",
-        &mock.serial.display().to_string(),
-        "--can",
-        &mock.can_spec(),
-        "--pace",
-        "free",
-        "--wave",
-        "sine",
-        "--freq",
-        "5",
-        "--amp",
-        "1",
-        "--duration",
-        duration_s,
-        "--out",
-        &out.display().to_string(),
-    ]);
-    args.extend(strings(extra));
-    bridge(&args)
+    BridgeArgs::without_link("track", mock)
+        .opt("--pace", "free")
+        .opt("--wave", "sine")
+        .opt("--freq", 5)
+        .opt("--amp", 1)
+        .opt("--duration", duration_s)
+        .out(out)
+        .extend(extra)
+        .run()
 }
 
 #[test]

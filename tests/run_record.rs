@@ -7,7 +7,7 @@ mod runtime_support;
 
 use std::collections::HashMap;
 
-use runtime_support::{MockProcess, bridge, strings, texts};
+use runtime_support::{BridgeArgs, MockProcess, texts};
 
 /// The column names of the first Markdown table (`| `name` | unit | meaning |` rows).
 fn documented_columns(markdown: &str) -> Vec<String> {
@@ -44,32 +44,16 @@ fn a_run_folder_lines_up_by_its_recorded_origins_and_says_where_it_came_from() {
     let mock = MockProcess::start(&["--apply-delay", "1"]);
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("run");
-    let args = strings(&[
-        "track",
-        "--port",
-        &mock.serial.display().to_string(),
-        "--link",
-        "usb",
-        "--can",
-        &mock.can_spec(),
-        "--pace",
-        "free",
-        "--compensate",
-        "1",
-        "--wave",
-        "sine",
-        "--freq",
-        "2",
-        "--amp",
-        "1",
-        "--duration",
-        "1",
-        "--controller",
-        "itsmaibc",
-        "--out",
-        &out.display().to_string(),
-    ]);
-    let output = bridge(&args);
+    let args = BridgeArgs::new("track", &mock)
+        .opt("--pace", "free")
+        .opt("--compensate", 1)
+        .opt("--wave", "sine")
+        .opt("--freq", 2)
+        .opt("--amp", 1)
+        .opt("--duration", 1)
+        .opt("--controller", "itsmaibc")
+        .out(&out);
+    let output = args.run();
     assert_eq!(output.status.code(), Some(0), "{}", texts(&output));
     drop(mock);
 
@@ -147,7 +131,7 @@ fn a_run_folder_lines_up_by_its_recorded_origins_and_says_where_it_came_from() {
         .collect();
     assert_eq!(
         &command[1..],
-        &args.iter().map(String::as_str).collect::<Vec<_>>()[..]
+        &args.args().iter().map(String::as_str).collect::<Vec<_>>()[..]
     );
     assert!(!p["host"].as_str().unwrap().is_empty());
     let version = std::process::Command::new(runtime_support::bridge_exe())

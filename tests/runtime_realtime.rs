@@ -5,45 +5,29 @@
 
 mod runtime_support;
 
-use runtime_support::{Folder, MockProcess, assert_settled, bridge, strings, texts};
+use runtime_support::{BridgeArgs, Folder, MockProcess, assert_settled, texts};
 
 #[test]
 fn a_realtime_run_reports_jitter_latency_and_the_naive_baseline() {
     let mock = MockProcess::start(&["--mode", "realtime", "--rt-priority", "70"]);
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("run");
-    let output = bridge(&strings(&[
-        "track",
-        "--port",
-        &mock.serial.display().to_string(),
-        "--link",
-        "usb",
-        "--can",
-        &mock.can_spec(),
-        "--pace",
-        "realtime",
-        "--duration",
-        "3",
+    let output = BridgeArgs::new("track", &mock)
+        .opt("--pace", "realtime")
+        .opt("--duration", 3)
         // A slow, small wave with PID + ESO: under a full parallel test run the wall-clock loop
         // sees late samples and varying delay, which ITSMAIBC (very delay-sensitive) may not
         // survive inside its 1 mm window; this test is about the figures.
-        "--controller",
-        "pid_eso",
-        "--wave",
-        "sine",
-        "--freq",
-        "1",
-        "--amp",
-        "0.5",
-        "--naive-baseline-s",
-        "0.5",
+        .opt("--controller", "pid_eso")
+        .opt("--wave", "sine")
+        .opt("--freq", 1)
+        .opt("--amp", 0.5)
+        .opt("--naive-baseline-s", 0.5)
         // A loaded test machine misses the 0.6 ms sample deadline now and then; this test is
         // about the figures, not about that (runtime_safety.rs tests the hold-once rule).
-        "--max-consecutive-misses",
-        "1000",
-        "--out",
-        &out.display().to_string(),
-    ]));
+        .opt("--max-consecutive-misses", 1000)
+        .out(&out)
+        .run();
     // Completed: exit 0, or 3 when the verdict flags the control (on a loaded machine more than
     // 1 % of the cycles may run on a held sample); the figures are what this test is about.
     assert!(

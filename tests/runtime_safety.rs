@@ -8,31 +8,15 @@ mod runtime_support;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use runtime_support::{Folder, MockProcess, bridge, bridge_exe, strings, texts, wait};
+use runtime_support::{BridgeArgs, Folder, MockProcess, bridge_exe, texts, wait};
 
-fn track_args(
-    mock: &MockProcess,
-    out: &std::path::Path,
-    pace: &str,
-    duration: &str,
-) -> Vec<String> {
-    strings(&[
-        "track",
-        "--port",
-        &mock.serial.display().to_string(),
-        "--link",
-        "usb",
-        "--can",
-        &mock.can_spec(),
-        "--pace",
-        pace,
-        "--duration",
-        duration,
-        "--naive-baseline-s",
-        "0",
-        "--out",
-        &out.display().to_string(),
-    ])
+/// `track` against `mock` over usb in `pace`, `duration` s, no naive baseline, into `out`.
+fn track_args(mock: &MockProcess, out: &std::path::Path, pace: &str, duration: &str) -> BridgeArgs {
+    BridgeArgs::new("track", mock)
+        .opt("--pace", pace)
+        .opt("--duration", duration)
+        .opt("--naive-baseline-s", 0)
+        .out(out)
 }
 
 /// The checks every stopped run passes: exit 1, the reason on stderr, in report.md and
@@ -67,7 +51,7 @@ fn sensor_loss_holds_once_and_stops_on_the_second_missing_sample() {
     let mock = MockProcess::start(&["--fault", "drop-frames:node=encoder,at=0.5"]);
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("run");
-    let output = bridge(&track_args(&mock, &out, "free", "3"));
+    let output = track_args(&mock, &out, "free", "3").run();
     let folder = stopped(&output, &out, "sample_lost");
     let run = folder.run();
     let first_held = folder
@@ -107,7 +91,7 @@ fn a_silent_box_stops_the_run() {
     let mock = MockProcess::start(&["--fault", "box-silent:at=1.0"]);
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("run");
-    let output = bridge(&track_args(&mock, &out, "free", "5"));
+    let output = track_args(&mock, &out, "free", "5").run();
     let folder = stopped(&output, &out, "box_silent");
     let run = folder.run();
     let stop = &run["stop"];
@@ -121,7 +105,7 @@ fn a_closed_pty_stops_the_run() {
     let mock = MockProcess::start(&["--fault", "pty-close:at=1.0"]);
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("run");
-    let output = bridge(&track_args(&mock, &out, "free", "5"));
+    let output = track_args(&mock, &out, "free", "5").run();
     let folder = stopped(&output, &out, "serial_closed");
     let run = folder.run();
     println!("pty close: stop {}", run["stop"]);
@@ -146,7 +130,7 @@ fn signal_stops_the_run(signal: libc::c_int, what: &str) {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("run");
     let child = Command::new(bridge_exe())
-        .args(track_args(&mock, &out, "free", "60"))
+        .args(track_args(&mock, &out, "free", "60").args())
         .env("RUST_LOG", "warn")
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
@@ -180,10 +164,13 @@ fn a_rate_the_link_cannot_carry_is_refused_with_the_numbers() {
     let mock = MockProcess::start(&[]);
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("run");
-    let mut args = track_args(&mock, &out, "free", "1");
-    let i = args.iter().position(|a| a == "usb").unwrap();
-    args[i] = "rs232:115200".into();
-    let output = bridge(&args);
+    let output = BridgeArgs::without_link("track", &mock)
+        .opt("--link", "rs232:115200")
+        .opt("--pace", "free")
+        .opt("--duration", 1)
+        .opt("--naive-baseline-s", 0)
+        .out(&out)
+        .run();
     assert_eq!(output.status.code(), Some(2), "{}", texts(&output));
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert!(

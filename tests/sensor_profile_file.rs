@@ -11,7 +11,7 @@ use pum_bridge::can::{
     sensor_profile_file::load,
 };
 use pum_protocols::can::ObjectAddress;
-use runtime_support::{bridge, strings, texts};
+use runtime_support::{BridgeArgs, texts};
 
 fn script(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -189,42 +189,15 @@ fn the_binary_refuses_a_bad_profile_with_exit_2_before_touching_anything() {
     let bad = tmp.path().join("bad.toml");
     std::fs::write(&bad, cia_text().replace("cob_id = 0x182", "cob_id = 0x181")).unwrap();
     let port = tmp.path().join("no-such-port");
+    let can = "slcan:/nonexistent";
     for command in [
-        vec![
-            "track",
-            "--port",
-            port.to_str().unwrap(),
-            "--can",
-            "slcan:/nonexistent",
-            "--sensors",
-            bad.to_str().unwrap(),
-            "--out",
-            tmp.path().join("run").to_str().unwrap(),
-        ],
-        vec![
-            "probe",
-            "--port",
-            port.to_str().unwrap(),
-            "--can",
-            "slcan:/nonexistent",
-            "--sensors",
-            bad.to_str().unwrap(),
-        ],
-        vec![
-            "surgery",
-            "--procedure",
-            script("vta-surgery.toml").to_str().unwrap(),
-            "--port",
-            port.to_str().unwrap(),
-            "--can",
-            "slcan:/nonexistent",
-            "--sensors",
-            bad.to_str().unwrap(),
-            "--out",
-            tmp.path().join("run2").to_str().unwrap(),
-        ],
+        BridgeArgs::at("track", &port, can).out(&tmp.path().join("run")),
+        BridgeArgs::at("probe", &port, can),
+        BridgeArgs::at("surgery", &port, can)
+            .opt("--procedure", script("vta-surgery.toml").display())
+            .out(&tmp.path().join("run2")),
     ] {
-        let out = bridge(&strings(&command));
+        let out = command.opt("--sensors", bad.display()).run();
         assert_eq!(out.status.code(), Some(2), "{}", texts(&out));
         let stderr = String::from_utf8_lossy(&out.stderr);
         assert!(

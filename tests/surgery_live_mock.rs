@@ -6,7 +6,7 @@
 mod runtime_support;
 
 use pum_device_mock::{Fault, MembraneParams, MockConfig, MockHandle, Scenario, TruthSample};
-use runtime_support::{Folder, bridge, strings, texts};
+use runtime_support::{BridgeArgs, Folder, texts};
 
 const TS: f64 = 1e-3;
 
@@ -29,21 +29,14 @@ fn surgery(scenario: Scenario, faults: &[&str]) -> Run {
     .expect("mock");
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("run");
-    let output = bridge(&strings(&[
-        "surgery",
-        "--procedure",
-        concat!(env!("CARGO_MANIFEST_DIR"), "/scripts/vta-surgery.toml"),
-        "--port",
-        &mock.serial_path().display().to_string(),
-        "--can",
-        &mock.can_spec(),
-        "--link",
-        "usb",
-        "--pace",
-        "free",
-        "--out",
-        &out.display().to_string(),
-    ]));
+    let output = BridgeArgs::new("surgery", &mock)
+        .opt(
+            "--procedure",
+            concat!(env!("CARGO_MANIFEST_DIR"), "/scripts/vta-surgery.toml"),
+        )
+        .opt("--pace", "free")
+        .out(&out)
+        .run();
     let truth = mock.truth();
     drop(mock);
     println!("{}", texts(&output));

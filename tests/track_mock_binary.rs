@@ -9,7 +9,7 @@ mod runtime_support;
 use pum_bridge::control::{ControllerConfig, DelaySamples, GainSet, LawKind};
 use pum_bridge::reference::{Reference, Sine, Triangle};
 use pum_bridge::sim::{Compensation, SimRun, simulate};
-use runtime_support::{Folder, MockProcess, assert_settled, bridge, strings, texts};
+use runtime_support::{BridgeArgs, Folder, MockProcess, assert_settled, texts};
 
 /// Where the mock's stage rests at power-on (and the run starts).
 const START_MM: f64 = 9.0;
@@ -24,22 +24,13 @@ fn stage_run(config: ControllerConfig, reference: Reference, duration_s: f64) ->
     }
 }
 
+/// `track` in free pace into `out`, then `extra`.
 fn track(mock: &MockProcess, out: &std::path::Path, extra: &[&str]) -> std::process::Output {
-    let mut args = strings(&[
-        "track",
-        "--port",
-        &mock.serial.display().to_string(),
-        "--link",
-        "usb",
-        "--can",
-        &mock.can_spec(),
-        "--pace",
-        "free",
-        "--out",
-        &out.display().to_string(),
-    ]);
-    args.extend(strings(extra));
-    bridge(&args)
+    BridgeArgs::new("track", mock)
+        .opt("--pace", "free")
+        .out(out)
+        .extend(extra)
+        .run()
 }
 
 /// The full stack's e_rms and e_max against the simulation's: within 2 %, and the traces

@@ -24,7 +24,11 @@ use std::time::{Duration, Instant};
 use pum_bridge::can::{CanSpec, SensorInput, SensorRxConfig};
 use pum_device_mock::{Fault, MockConfig, MockHandle, MockStats, Mode, Scenario, TruthSample};
 use pum_protocols::gcs::drive::volts_from_smo;
-pub use runtime_support::{Folder, bridge, strings, texts};
+pub use runtime_support::{BridgeArgs, Folder, texts};
+// For commands of a test file's own (edges_run.rs); the other files that include this harness
+// have none.
+#[allow(unused_imports)]
+pub use runtime_support::{bridge, strings};
 
 /// What the bridge runs.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -117,42 +121,19 @@ pub fn run_against(mock: &MockHandle, motion: Motion, timing: Timing, extra: &[&
         Timing::Lockstep => "free",
         Timing::Realtime => "realtime",
     };
-    let common = [
-        "--port",
-        &mock.serial_path().display().to_string(),
-        "--link",
-        "usb",
-        "--can",
-        &mock.can_spec(),
-        "--pace",
-        pace,
-        "--out",
-        &out.display().to_string(),
-    ]
-    .map(str::to_owned);
-    let mut args = match motion {
-        Motion::Track { duration_s } => strings(&[
-            "track",
-            "--wave",
-            "sine",
-            "--amp",
-            "2",
-            "--freq",
-            "5",
-            "--duration",
-            &duration_s.to_string(),
-            "--naive-baseline-s",
-            "0",
-        ]),
-        Motion::Surgery => strings(&[
-            "surgery",
+    let args = match motion {
+        Motion::Track { duration_s } => BridgeArgs::new("track", mock)
+            .opt("--wave", "sine")
+            .opt("--amp", 2)
+            .opt("--freq", 5)
+            .opt("--duration", duration_s)
+            .opt("--naive-baseline-s", 0),
+        Motion::Surgery => BridgeArgs::new("surgery", mock).opt(
             "--procedure",
             concat!(env!("CARGO_MANIFEST_DIR"), "/scripts/vta-surgery.toml"),
-        ]),
+        ),
     };
-    args.extend(common);
-    args.extend(strings(extra));
-    let output = bridge(&args);
+    let output = args.opt("--pace", pace).out(&out).extend(extra).run();
     let truth = mock.truth();
     let stats = mock.stats();
     let probe = probe_applied_drive(mock);

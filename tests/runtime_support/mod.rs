@@ -150,6 +150,102 @@ pub fn strings(args: &[&str]) -> Vec<String> {
     args.iter().map(|s| s.to_string()).collect()
 }
 
+/// Where a test's mock is: the box's serial port and the CAN spec of its sensors' bus.
+pub trait MockTarget {
+    /// `--port`.
+    fn port(&self) -> PathBuf;
+    /// `--can`.
+    fn can(&self) -> String;
+}
+
+impl MockTarget for MockProcess {
+    fn port(&self) -> PathBuf {
+        self.serial.clone()
+    }
+    fn can(&self) -> String {
+        self.can_spec()
+    }
+}
+
+impl MockTarget for pum_device_mock::MockHandle {
+    fn port(&self) -> PathBuf {
+        self.serial_path().to_owned()
+    }
+    fn can(&self) -> String {
+        self.can_spec()
+    }
+}
+
+/// The arguments of one `pum-bridge` command: the command, `--port`, `--can` and, against a mock,
+/// `--link usb` (what the mock's pty emulates), then options added by name. The order of the
+/// options is clap's business, not the test's.
+///
+/// ```ignore
+/// BridgeArgs::new("track", &mock).opt("--duration", 2).out(&dir).run()
+/// ```
+#[derive(Debug, Clone)]
+pub struct BridgeArgs(Vec<String>);
+
+impl BridgeArgs {
+    /// `COMMAND --port P --link usb --can C` against `mock`.
+    pub fn new(command: &str, mock: &impl MockTarget) -> Self {
+        Self::without_link(command, mock).opt("--link", "usb")
+    }
+
+    /// `COMMAND --port P --can C` against `mock`: the link left to the bridge to find (or given
+    /// with `.opt("--link", …)`).
+    pub fn without_link(command: &str, mock: &impl MockTarget) -> Self {
+        Self::at(command, mock.port(), &mock.can())
+    }
+
+    /// `COMMAND --port PORT --can CAN` for a port and a bus that are no mock: peers of the
+    /// test's own, or paths where nothing is (arguments refused before either is opened).
+    pub fn at(command: &str, port: impl AsRef<Path>, can: &str) -> Self {
+        BridgeArgs(vec![command.to_owned()])
+            .opt("--port", port.as_ref().display())
+            .opt("--can", can)
+    }
+
+    /// `--out DIR`.
+    pub fn out(self, dir: &Path) -> Self {
+        self.opt("--out", dir.display())
+    }
+
+    /// `NAME VALUE` (`name` with its dashes: `"--rate"`).
+    pub fn opt(mut self, name: &str, value: impl ToString) -> Self {
+        self.0.push(name.to_owned());
+        self.0.push(value.to_string());
+        self
+    }
+
+    /// `NAME`, an option without a value (`"--json"`).
+    pub fn flag(mut self, name: &str) -> Self {
+        self.0.push(name.to_owned());
+        self
+    }
+
+    /// `args` as they are (a test's extra options).
+    pub fn extend(mut self, args: &[&str]) -> Self {
+        self.0.extend(args.iter().map(|a| a.to_string()));
+        self
+    }
+
+    /// The arguments, for `Command::args` or a helper that takes them.
+    pub fn args(&self) -> &[String] {
+        &self.0
+    }
+
+    /// The arguments as a `Vec`.
+    pub fn into_vec(self) -> Vec<String> {
+        self.0
+    }
+
+    /// Runs `pum-bridge` with these arguments to its end ([`bridge`]).
+    pub fn run(&self) -> Output {
+        bridge(&self.0)
+    }
+}
+
 /// The settle of a completed run (src/runtime/cycle.rs): after the last planned cycle, 0 V is
 /// written and watched for at least `SETTLE_SAMPLES` + 1 cycles (more if the zero's write stamp
 /// is late, at most `MAX_SETTLE_CYCLES`), in phase `phase`. Returns how many cycles it took.
