@@ -139,21 +139,12 @@ fn a_stuck_encoder_in_real_time_is_stopped_by_the_stuck_rule_on_wall_clock_time(
     assert!(stop.detected >= onset);
     assert_eq!(stop.zero, stop.detected, "the detecting cycle drives 0");
     let trace = &run.folder.trace;
-    // The law's position is the reading moved back to t_k by the slope of the last two
-    // readings (sample_guard.rs): from the second frozen reading on the slope is 0 and the
-    // trace shows the reading itself; the first is moved by at most one slope per cycle late.
-    let p = &trace.position_mm;
-    let frozen = p[onset + 1];
+    let frozen = trace.position_mm[onset];
     assert!(
-        p[onset + 1..=stop.zero].iter().all(|&y| y == frozen),
+        trace.position_mm[onset..=stop.zero]
+            .iter()
+            .all(|&y| y == frozen),
         "the reading stood still from the onset"
-    );
-    let slope = (p[onset - 1] - p[onset - 2]).abs();
-    assert!(
-        (p[onset] - frozen).abs()
-            <= slope * pum_bridge::runtime::sample_guard::MAX_LATE_CYCLES + 2e-4,
-        "onset {} mm, frozen {frozen} mm",
-        p[onset]
     );
     let x = |j: usize| run.truth_at(j).x_mm;
     println!(

@@ -2,20 +2,23 @@
 //! tolerance), another consecutive miss stops; a fault flag stops at once; the position must stay
 //! inside the run's window. No allocation.
 //!
-//! The law's samples are on the cycle's grid, t_k = k·Ts, as its discrete model and the reference
-//! assume. Two things of a real PC move a sample off it, and both are mended with the measured
-//! velocity (the slope of the last two samples, per cycle):
-//! - **A late SYNC** (the host held the cycle thread past its deadline): the nodes latch at the
-//!   SYNC, so the sample is `late` cycles after t_k; the law gets it moved back to t_k. On a 2 mm
-//!   10 Hz sine the stage moves 126 µm per millisecond: a SYNC 1.3 ms late read as 160 µm of
-//!   error the law answered at the rails for ten cycles; moved back, it is off by a·δ²/2 ≈ 7 µm.
-//! - **A held sample**: not the stale position (126 µm behind on the same sine) but the last one
-//!   moved on by the slope (off by a·Ts²/2 ≈ 4 µm).
+//! A held position is not the stale one: the law gets the last reading moved on by the measured
+//! velocity (the slope of the last two readings over the instants they were latched, the SYNC's
+//! lateness included) to the instant this cycle's SYNC went out. On a 2 mm 10 Hz sine the stage
+//! moves 126 µm per millisecond: the stale value read as 125 µm of error, which ITSMAIBC answered
+//! at the rails for ten cycles (heavy-tool, realtime: e_rms 42–90 µm, 7–24 % saturated); the
+//! extrapolation is off by a·Ts²/2 ≈ 4 µm.
 //!
-//! Both are kept inside the window; the window rule checks the position as measured. The force
+//! A reading that came is given as it is, at the instant it was latched, even when its SYNC went
+//! out late: moved back to the cycle's nominal instant it would add the lateness to the loop's
+//! delay (the drive it yields still takes effect after the real instant), and a cycle that runs
+//! late for a while (an RS-232 run at 800 Hz) then drives on a position milliseconds old — tried,
+//! it made that run diverge.
+//!
+//! A held position is kept inside the window; the window rule checks readings only. The force
 //! is held as it was (it changes slowly, and the procedure's triggers count real samples only).
-//! At most [`MAX_LATE_CYCLES`] are mended either way (a longer stall or gap is past any slope:
-//! the position reached is held).
+//! The extrapolation reaches [`MAX_LATE_CYCLES`] at most (a longer gap is past any slope: the
+//! position reached is held).
 
 use pum_protocols::can::{EncoderStatus, ForceStatus, Node};
 
@@ -23,7 +26,7 @@ use super::StopReason;
 use crate::can::CycleSamples;
 use crate::record::SampleStatus;
 
-/// The most a sample is moved back by its lateness, or a held one on by the slope (cycles).
+/// The farthest a held position is extrapolated from the last reading (cycles).
 pub const MAX_LATE_CYCLES: f64 = 5.0;
 
 /// The shortest span between two samples a slope is taken over (cycles).
@@ -136,12 +139,7 @@ impl SampleGuard {
                     }
                 }
                 self.last_measured = Some((r.position_mm, latched));
-                self.last_position_mm = match self.slope_mm_per_cycle {
-                    Some(slope) if late > 0.0 => {
-                        (r.position_mm - slope * late).clamp(self.min_mm, self.max_mm)
-                    }
-                    _ => r.position_mm,
-                };
+                self.last_position_mm = r.position_mm;
             }
             _ => {}
         }
@@ -193,7 +191,7 @@ impl SampleGuard {
         {
             // Not further than MAX_LATE_CYCLES on: a longer gap (a run that tolerates many
             // misses) holds the position reached, as a stale slope is no better than none.
-            let ahead = (now - at).min(MAX_LATE_CYCLES);
+            let ahead = (now + late - at).min(MAX_LATE_CYCLES);
             self.last_position_mm = (y + slope * ahead).clamp(self.min_mm, self.max_mm);
         }
         let position_mm = self.last_position_mm;
@@ -251,80 +249,70 @@ mod tests {
     }
 
     #[test]
-    fn a_late_sample_is_moved_back_to_its_instant_by_the_slope() {
+    fn a_late_reading_is_given_as_read_and_a_held_one_at_the_real_instant() {
         let mut g = SampleGuard::new(1, 9.0, 0.0, 8.0, 10.0);
         g.take0(&cycle(Some(ramp(0.0)), Some(0.0)));
         g.take0(&cycle(Some(ramp(1.0)), Some(0.0)));
-        // 1.5 cycles late: latched at 3.5, the law gets the position at 2.
+        // 1.5 cycles late: latched at 3.5, given as read (moved back to 2 it would add the
+        // lateness to the loop's delay).
         let (v, stop) = g.take(&cycle(Some(ramp(3.5)), Some(0.0)), 1.5);
         assert_eq!((v.encoder, stop), (SampleStatus::Ok, None));
+        assert_eq!(v.position_mm, ramp(3.5));
+        // Held next, its SYNC 1.5 late too: where the stage is at 4.5.
+        let (v, _) = g.take(&cycle(None, Some(0.0)), 1.5);
         assert!(
-            (v.position_mm - ramp(2.0)).abs() < 1e-12,
-            "{}",
-            v.position_mm
-        );
-        // Held next: from the last measurement at its real instant.
-        let (v, _) = g.take0(&cycle(None, Some(0.0)));
-        assert!(
-            (v.position_mm - ramp(3.0)).abs() < 1e-12,
+            (v.position_mm - ramp(4.5)).abs() < 1e-12,
             "{}",
             v.position_mm
         );
     }
 
     #[test]
-    fn a_catch_up_of_late_cycles_stays_on_the_stage() {
-        // A 3.4-cycle stall, then the cycles catch up a fraction of a period apart: every one
-        // latched late. A slope that fed on its own correction grew by the lateness each cycle
-        // (a 3 mm excursion in a live run); over the real instants it stays exact.
+    fn the_slope_of_a_catch_up_is_the_stages_and_a_held_sample_follows_it() {
+        // A 3.4-cycle stall, then the cycles catch up a fraction of a period apart, every one
+        // latched late, then a miss: the slope over the real instants is the stage's.
         let mut g = SampleGuard::new(1, 8.5, 0.0, 0.0, 20.0);
         for k in 0..5 {
             g.take0(&cycle(Some(ramp(k as f64)), Some(0.0)));
         }
-        for (k, late) in [
-            (5, 3.4),
-            (6, 2.55),
-            (7, 1.7),
-            (8, 0.85),
-            (9, 0.1),
-            (10, 0.0),
-        ] {
+        for (k, late) in [(5, 3.4), (6, 2.55), (7, 1.7), (8, 0.85)] {
             let at = k as f64 + late;
             let (v, stop) = g.take(&cycle(Some(ramp(at)), Some(0.0)), late);
-            assert_eq!(stop, None);
-            assert!(
-                (v.position_mm - ramp(k as f64)).abs() < 1e-9,
-                "cycle {k}: {} for {}",
-                v.position_mm,
-                ramp(k as f64)
-            );
+            assert_eq!((v.position_mm, stop), (ramp(at), None), "cycle {k}");
         }
+        let (v, _) = g.take(&cycle(None, Some(0.0)), 0.1);
+        assert!(
+            (v.position_mm - ramp(9.1)).abs() < 1e-9,
+            "{}",
+            v.position_mm
+        );
     }
 
     #[test]
-    fn the_window_rule_sees_the_position_as_measured_and_lateness_is_bounded() {
+    fn the_window_rule_checks_readings_and_lateness_is_bounded() {
         let mut g = SampleGuard::new(1, 9.0, 0.0, 8.0, 10.0);
         g.take0(&cycle(Some(9.8), Some(0.0)));
-        g.take0(&cycle(Some(9.9), Some(0.0)));
-        // Latched at 4 (2 late): 10.05 is outside, though at 2 the stage was inside.
-        let (v, stop) = g.take(&cycle(Some(10.05), Some(0.0)), 2.0);
-        assert!((v.position_mm - 9.95).abs() < 1e-12, "{}", v.position_mm);
+        let (_, stop) = g.take(&cycle(Some(10.05), Some(0.0)), 2.0);
         assert!(matches!(
             stop,
             Some(StopReason::PositionOutsideLimits { position_mm, .. }) if position_mm == 10.05
         ));
-        // Lateness beyond MAX_LATE_CYCLES counts as MAX_LATE_CYCLES; NaN as none.
+        // A held position ahead by more than MAX_LATE_CYCLES counts as MAX_LATE_CYCLES ahead; a
+        // NaN lateness as none.
         let mut g = SampleGuard::new(1, 8.5, 0.0, 0.0, 20.0);
         g.take0(&cycle(Some(ramp(0.0)), Some(0.0)));
         g.take0(&cycle(Some(ramp(1.0)), Some(0.0)));
-        let (v, _) = g.take(&cycle(Some(ramp(2.0 + MAX_LATE_CYCLES)), Some(0.0)), 50.0);
+        let (v, _) = g.take(&cycle(None, Some(0.0)), 50.0);
+        assert!((v.position_mm - ramp(1.0 + MAX_LATE_CYCLES)).abs() < 1e-12);
+        let mut g = SampleGuard::new(1, 8.5, 0.0, 0.0, 20.0);
+        g.take0(&cycle(Some(ramp(0.0)), Some(0.0)));
+        g.take0(&cycle(Some(ramp(1.0)), Some(0.0)));
+        let (v, _) = g.take(&cycle(None, Some(0.0)), f64::NAN);
         assert!(
             (v.position_mm - ramp(2.0)).abs() < 1e-12,
             "{}",
             v.position_mm
         );
-        let (v, _) = g.take(&cycle(Some(9.6), Some(0.0)), f64::NAN);
-        assert_eq!(v.position_mm, 9.6);
     }
 
     #[test]
