@@ -116,10 +116,7 @@ pub enum StopReason {
         got: Snippet,
     },
     /// `ERR?` answered a code other than 0.
-    BoxError {
-        /// The code.
-        code: i32,
-    },
+    BoxError { code: i32 },
     /// The serial writer has ended (the line is gone).
     WriterGone,
     /// The CAN transport failed.

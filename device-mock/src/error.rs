@@ -49,10 +49,7 @@ pub enum MockError {
         "{} exists and is not a symlink; refusing to replace it (choose another --serial-link / --can path)",
         path.display()
     )]
-    LinkPathTaken {
-        /// The path.
-        path: PathBuf,
-    },
+    LinkPathTaken { path: PathBuf },
     /// The kernel has no CAN support (socket(AF_CAN) fails with EAFNOSUPPORT, errno 97).
     #[error(
         "socketcan:{iface}: this kernel has no CAN support (socket(AF_CAN) fails, errno 97); \

@@ -296,7 +296,6 @@ pub enum FaultError {
     NotKeyValue {
         /// The fault kind.
         kind: &'static str,
-        /// The item.
         item: String,
     },
     /// A key this kind does not take.
@@ -304,7 +303,6 @@ pub enum FaultError {
     UnknownKey {
         /// The fault kind.
         kind: &'static str,
-        /// The key.
         key: String,
         /// The keys it takes.
         allowed: &'static str,
@@ -314,7 +312,6 @@ pub enum FaultError {
     DuplicateKey {
         /// The fault kind.
         kind: &'static str,
-        /// The key.
         key: String,
     },
     /// A required key is missing.
@@ -340,7 +337,6 @@ pub enum FaultError {
     BadValue {
         /// The fault kind.
         kind: &'static str,
-        /// The key.
         key: &'static str,
         /// The value given.
         value: String,

@@ -40,7 +40,6 @@ use crate::truth::{RecorderTruth, TruthSample};
 
 /// What the threads share.
 pub(crate) struct Shared {
-    /// The rig.
     pub rig: Mutex<Rig>,
     /// Signalled whenever the box accepts a drive value (the lockstep wait).
     pub drive_arrived: Condvar,

@@ -26,11 +26,9 @@ pub const FORCE_RANGE_N: f64 = 5.0;
 pub(crate) struct Readings {
     /// Encoder counts (0.1 µm), stage coordinates.
     pub encoder_counts: i32,
-    /// Encoder status.
     pub encoder_status: EncoderStatus,
     /// Force, µN.
     pub force_micronewtons: i32,
-    /// Force status.
     pub force_status: ForceStatus,
 }
 

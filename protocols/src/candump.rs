@@ -55,7 +55,6 @@ pub struct Record<'a> {
     pub timestamp: Timestamp,
     /// The interface name (`can0`, `vcan0`, `slcan0`).
     pub iface: &'a str,
-    /// The frame.
     pub frame: CanFrame,
 }
 

@@ -17,7 +17,6 @@ use super::{CanError, CanSpec, slcan_bus, socketcan_bus};
 /// A frame and when the receive half got it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct ReceivedFrame {
-    /// The frame.
     pub frame: CanFrame,
     /// When it was read (for slcan: when the read that completed its line returned).
     pub at: Instant,
@@ -62,9 +61,7 @@ pub struct BusInfo {
 /// Counters shared by both halves and the rx thread.
 #[derive(Debug, Default)]
 pub struct BusCounters {
-    /// Frames received.
     pub frames_received: AtomicU64,
-    /// Frames sent.
     pub frames_sent: AtomicU64,
     /// slcan lines that are not a frame or a known reply (skipped).
     pub lines_undecodable: AtomicU64,
@@ -101,9 +98,7 @@ impl BusCounters {
 /// A snapshot of [`BusCounters`].
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, schemars::JsonSchema)]
 pub struct BusStats {
-    /// Frames received.
     pub frames_received: u64,
-    /// Frames sent.
     pub frames_sent: u64,
     /// slcan lines skipped as undecodable.
     pub lines_undecodable: u64,

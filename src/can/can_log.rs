@@ -21,7 +21,6 @@ pub enum CanDirection {
 pub struct CanLogEntry {
     /// When it was handed to or read from the transport.
     pub at: Instant,
-    /// The frame.
     pub frame: CanFrame,
     /// Sent or received.
     pub direction: CanDirection,

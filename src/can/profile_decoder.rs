@@ -23,14 +23,12 @@ pub enum Decoded {
     Force(ForceReading),
     /// A heartbeat or boot-up.
     Heartbeat {
-        /// The node.
         node: Node,
         /// Its state.
         state: NmtState,
     },
     /// An EMCY.
     Emcy {
-        /// The node.
         node: Node,
         /// Error code.
         code: u16,

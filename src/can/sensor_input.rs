@@ -158,7 +158,6 @@ pub enum Gathered {
     /// An event of the rx thread; `taken`: it was a sample of the open SYNC, and the pairing
     /// took it (a late sample or any other event is not taken).
     Event {
-        /// The event.
         event: SensorEvent,
         /// The pairing took it.
         taken: bool,

@@ -53,7 +53,6 @@ pub enum SensorProfileError {
     /// The file cannot be read.
     #[error("{}: cannot read the sensor profile: {source}", file.display())]
     Io {
-        /// The file.
         file: PathBuf,
         /// The OS error.
         source: std::io::Error,
@@ -62,7 +61,6 @@ pub enum SensorProfileError {
     /// message, which names the key).
     #[error("{}: line {line}: {message}", file.display())]
     Toml {
-        /// The file.
         file: PathBuf,
         /// 1-based line.
         line: usize,
@@ -72,7 +70,6 @@ pub enum SensorProfileError {
     /// A key whose value is refused.
     #[error("{}: line {line}: key `{key}` {problem}", file.display())]
     Invalid {
-        /// The file.
         file: PathBuf,
         /// 1-based line of the key.
         line: usize,
@@ -100,17 +97,13 @@ impl SensorProfileError {
 pub enum ProfileProblem {
     /// NaN or infinite.
     #[error("must be a finite number, got {value}")]
-    NotFinite {
-        /// The value.
-        value: f64,
-    },
+    NotFinite { value: f64 },
     /// A scale of 0 makes every reading the offset.
     #[error("must not be 0")]
     Zero,
     /// A number outside its range.
     #[error("= {value} must be {requirement}")]
     OutOfRange {
-        /// The value.
         value: i64,
         /// The range, in words.
         requirement: &'static str,
@@ -118,7 +111,6 @@ pub enum ProfileProblem {
     /// A word that is not one of the allowed.
     #[error("= \"{value}\" is not one of {expected}")]
     UnknownValue {
-        /// The value.
         value: String,
         /// The allowed words.
         expected: &'static str,
@@ -126,7 +118,6 @@ pub enum ProfileProblem {
     /// A COB-ID another key already uses.
     #[error("= 0x{cob_id:03X} is already used by {other}")]
     DuplicateCobId {
-        /// The COB-ID.
         cob_id: u16,
         /// Who uses it first: `` `encoder.node_id` (line 7) `` (its heartbeat, ...) or the
         /// bridge's NMT or SYNC.
@@ -134,10 +125,7 @@ pub enum ProfileProblem {
     },
     /// Not `INDEX:SUB`.
     #[error("= \"{text}\" is not an object address: expected INDEX:SUB in hex, e.g. \"0x1A00:01\"")]
-    BadObject {
-        /// The text.
-        text: String,
-    },
+    BadObject { text: String },
     /// None or more than one of the typed value keys.
     #[error("needs exactly one value key: u8, u16, u32, i8, i16, i32 or text (found {found})")]
     OneValue {
@@ -180,7 +168,6 @@ pub enum ProfileProblem {
     /// Two parts of a PDO in the same byte.
     #[error("= {byte} overlaps {other}")]
     Overlap {
-        /// The byte.
         byte: u8,
         /// What else is there.
         other: &'static str,

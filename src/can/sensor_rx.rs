@@ -63,7 +63,6 @@ pub struct SensorRxStats {
     pub encoder_samples: u64,
     /// Force samples decoded.
     pub force_samples: u64,
-    /// Heartbeats.
     pub heartbeats: u64,
     /// EMCY messages.
     pub emcys: u64,

@@ -64,7 +64,6 @@ impl fmt::Display for Verdict {
 /// The byte budget of a link at a cycle rate.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, schemars::JsonSchema)]
 pub struct LinkBudget {
-    /// The link.
     pub link: SerialLink,
     /// The cycle rate, Hz.
     pub rate_hz: f64,

@@ -64,7 +64,6 @@ pub enum IdentifyError {
         u: usize,
         /// Positions.
         y: usize,
-        /// Phases.
         phase: usize,
     },
 }

@@ -21,7 +21,6 @@ pub fn kernel_half_width_s(ts_s: f64) -> f64 {
 /// The recording's smoothed signals.
 #[derive(Debug, Clone)]
 pub struct Filtered {
-    /// The kernel.
     pub kernel: Kernel,
     /// Sample period (s).
     pub ts_s: f64,

@@ -29,7 +29,6 @@ use crate::surgery::SurgeryReport;
 /// What a job left behind.
 #[derive(Debug)]
 pub struct JobOutcome {
-    /// The folder.
     pub folder: RunFolder,
     /// The run, if it started.
     pub result: Result<RunResult, RuntimeError>,

@@ -53,7 +53,6 @@ impl fmt::Display for PaperWave {
 /// One cell of the tables: which wave, frequency, amplitude and law.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PaperCell {
-    /// The wave.
     pub wave: PaperWave,
     /// Its frequency (Hz).
     pub frequency_hz: f64,

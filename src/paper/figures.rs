@@ -106,7 +106,6 @@ impl Columns {
 pub struct NamedFigure {
     /// `overlay_sine_5hz`, `sweep_triangle_5hz`, …
     pub stem: String,
-    /// The figure.
     pub figure: Figure,
 }
 

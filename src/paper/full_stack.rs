@@ -68,7 +68,6 @@ pub struct StackRun {
     pub title: String,
     /// What it is for.
     pub kind: StackRunKind,
-    /// The motion.
     pub motion: MotionSpec,
     /// The law (an open-loop run builds one it never steps).
     pub law: LawKind,

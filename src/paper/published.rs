@@ -26,7 +26,6 @@ pub const PAPER_FIXED_SWITCHING_GAIN: f64 = 20.0;
 /// A published range of e_rms over an amplitude sweep (mm).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SweepRange {
-    /// The figure.
     pub figure: &'static str,
     /// Lowest e_rms of ITSMAIBC over the sweep (mm).
     pub e_rms_min_mm: f64,

@@ -19,7 +19,6 @@ use super::{PaperError, PaperOptions};
 /// The procedure as run, the run, and the figures of the whole operation.
 #[derive(Debug, Clone)]
 pub struct SurgeryExperiment {
-    /// The procedure.
     pub procedure: Procedure,
     /// The rig's plant (the options' profile, or m663 for the nominal plant).
     pub plant: String,

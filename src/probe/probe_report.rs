@@ -35,7 +35,6 @@ pub struct NodeReport {
 /// One sample as reported.
 #[derive(Debug, Clone, Serialize)]
 pub struct SampleReport {
-    /// The value.
     pub value: f64,
     /// `mm` or `N`.
     pub unit: &'static str,
@@ -61,7 +60,6 @@ pub struct SerialLineLoad {
 /// The CAN side as found.
 #[derive(Debug, Clone, Serialize)]
 pub struct CanReport {
-    /// The spec.
     pub spec: String,
     /// `socketcan` or `slcan`, once open.
     pub backend: Option<&'static str>,
@@ -71,7 +69,6 @@ pub struct CanReport {
     pub error: Option<String>,
     /// The measurement window, s.
     pub measured_s: f64,
-    /// SYNCs sent.
     pub syncs_sent: u64,
     /// The bus load estimate (worst-case stuffing) of the frames seen and sent.
     pub bus_load: Option<BusLoad>,

@@ -47,7 +47,6 @@ pub enum LiveError {
     /// A channel could not be declared.
     #[error("--live: cannot declare the channel {topic}: {reason}")]
     Channel {
-        /// The topic.
         topic: &'static str,
         /// What the SDK said.
         reason: String,

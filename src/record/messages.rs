@@ -93,7 +93,6 @@ pub struct CanFrameMessage<'a> {
     pub extended: bool,
     /// A remote frame.
     pub remote: bool,
-    /// The DLC.
     pub dlc: u8,
     /// The data bytes.
     pub data: &'a [u8],
@@ -130,7 +129,6 @@ pub struct GcsChunkMessage<'a> {
     pub direction: &'static str,
     /// As serial.log writes the bytes.
     pub text: &'a str,
-    /// The bytes.
     pub bytes: &'a [u8],
 }
 

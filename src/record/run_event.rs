@@ -24,7 +24,6 @@ pub enum RunEvent {
     Fault {
         /// When the cycle saw it.
         at: Instant,
-        /// The cycle.
         cycle: u64,
         /// t of the cycle (s).
         t_s: f64,
@@ -35,7 +34,6 @@ pub enum RunEvent {
     Sequencer {
         /// When the cycle saw it.
         at: Instant,
-        /// The cycle.
         cycle: u64,
         /// What.
         event: SequencerEvent,

@@ -81,7 +81,6 @@ pub struct IdentifyJson {
     pub fit_percent: f64,
     /// The same on the validation segment (%).
     pub validation_fit_percent: f64,
-    /// The friction.
     pub friction: FrictionJson,
     /// The heating, if the data show one.
     pub heat: Option<HeatJson>,
@@ -99,7 +98,6 @@ pub struct IdentifyJson {
     pub sweeps: Vec<Sweep>,
     /// The plant file written beside (`--plant` for track, surgery, paper, demo).
     pub plant_file: String,
-    /// The run.
     pub run: IdentifyRunJson,
 }
 
@@ -164,7 +162,6 @@ impl IdentifyJson {
 pub struct IdentifyFailureJson {
     /// Why.
     pub error: String,
-    /// The run.
     pub run: IdentifyRunJson,
 }
 

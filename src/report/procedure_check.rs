@@ -30,9 +30,7 @@ pub struct CheckReport<'a> {
 /// A procedure file's error: where and what.
 #[derive(serde::Serialize)]
 pub struct CheckError {
-    /// The line.
     pub line: Option<usize>,
-    /// The key.
     pub key: Option<String>,
     /// What is wrong.
     pub message: String,

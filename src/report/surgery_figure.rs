@@ -19,7 +19,6 @@ const MAX_POINTS: usize = 4000;
 /// A phase's name and its stretch of time (s).
 #[derive(Debug, Clone, PartialEq)]
 pub struct PhaseSpanOwned {
-    /// Name.
     pub name: String,
     /// Start (s).
     pub start_s: f64,

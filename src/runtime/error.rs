@@ -175,7 +175,6 @@ pub enum RuntimeError {
     /// The box's error register is not 0 after the setup.
     #[error("the box reports error {code} {name} ({meaning}) after the setup; nothing moved")]
     BoxError {
-        /// The code.
         code: i32,
         /// Its symbolic name.
         name: &'static str,

@@ -146,7 +146,6 @@ pub struct PreflightReport {
     pub saturated_fraction: f64,
     /// Predicted mean |u_k − u_{k−1}| (V per sample).
     pub mean_abs_du_v: f64,
-    /// The verdict.
     pub verdict: PreflightVerdict,
     /// Why it is not `pass` (empty when it is).
     pub reasons: Vec<String>,

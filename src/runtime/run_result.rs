@@ -89,7 +89,6 @@ pub struct OpenLoopRun {
 pub struct RunResult {
     /// The box as found.
     pub box_info: BoxInfo,
-    /// The bus.
     pub bus: BusInfo,
     /// The sensors' node ids (the abort line names a node by its id).
     pub node_ids: crate::can::NodeIds,
@@ -99,7 +98,6 @@ pub struct RunResult {
     pub budget: LinkBudget,
     /// The rate (Hz).
     pub rate_hz: f64,
-    /// The pace.
     pub pace: Pace,
     /// The law as it ran (period, ESO bandwidth, compensation).
     pub controller: ControllerConfig,
@@ -144,7 +142,6 @@ pub struct RunResult {
     pub open_loop: Option<OpenLoopRun>,
     /// What kind of motion it was.
     pub kind: super::MotionKind,
-    /// The shutdown.
     pub shutdown: ShutdownReport,
     /// Run-link counters.
     pub link_stats: RunLinkStats,

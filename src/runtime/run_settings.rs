@@ -23,7 +23,6 @@ use crate::runtime::realtime::RealtimeReport;
 pub enum MotionSettings {
     /// `track`.
     Track {
-        /// The wave.
         wave: Wave,
         /// Its amplitude (mm).
         amplitude_mm: f64,
@@ -112,7 +111,6 @@ pub struct RunSettings {
     pub motion: MotionSettings,
     /// The cycle rate (Hz).
     pub rate_hz: f64,
-    /// The pace.
     pub pace: Pace,
     /// The box as found (`*IDN?`, the stage, its travel, the output limit).
     #[serde(rename = "box")]
@@ -125,7 +123,6 @@ pub struct RunSettings {
     pub can: String,
     /// The bus as opened.
     pub bus: Option<BusInfo>,
-    /// The law.
     pub law: &'static str,
     /// The gain set.
     pub gains: &'static str,
@@ -141,7 +138,6 @@ pub struct RunSettings {
     pub start_position_mm: f64,
     /// The cycles planned.
     pub planned_cycles: u64,
-    /// Safety.
     pub safety: SafetySettings,
     /// Real-time settings, granted or refused.
     pub realtime: RealtimeReport,

@@ -94,7 +94,6 @@ impl FromStr for Wave {
 /// A reference to track, around the position where the run starts.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TrackSpec {
-    /// The wave.
     pub wave: Wave,
     /// Its amplitude (mm).
     pub amplitude_mm: f64,
@@ -225,7 +224,6 @@ pub struct RunSpec {
     /// SCHED_FIFO for the chain, mlockall, the cycle's CPU; `None`: the default for the pace
     /// (realtime: [`RealtimeRequest::LIVE_DEFAULT`], its refusals only warned of; free: none).
     pub realtime: Option<RealtimeRequest>,
-    /// The law.
     pub law: LawKind,
     /// Its gains.
     pub gains: GainSet,

@@ -76,11 +76,9 @@ pub struct Connected {
 pub struct RunContext {
     /// The box.
     pub box_info: BoxInfo,
-    /// The budget.
     pub budget: LinkBudget,
     /// The law as it runs.
     pub controller: ControllerConfig,
-    /// The compensation.
     pub compensation: CompensationReport,
     /// The pre-flight's prediction.
     pub preflight: Option<PreflightReport>,

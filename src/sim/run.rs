@@ -119,7 +119,6 @@ pub struct SimRun {
     pub compensation: Compensation,
     /// Apply u quantised to one SMO count (the paper's 16-bit DAC; default) or exactly.
     pub quantize_drive: bool,
-    /// The plant.
     pub plant: PlantModel,
     /// e₀: the plant starts at rest at x_d(0) + e₀ (mm).
     pub initial_error_mm: f64,

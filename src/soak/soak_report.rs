@@ -65,7 +65,6 @@ pub struct SoakReport {
     pub naive_sleep_jitter_us_p99: Option<u64>,
     /// The process's memory.
     pub memory: MemoryFigures,
-    /// The machine.
     pub machine: Machine,
     /// What the first segment's realtime request got.
     pub realtime: Option<RealtimeReport>,
@@ -149,7 +148,6 @@ pub struct SampleFigures {
 /// soak.json's `recorder`.
 #[derive(Debug, Clone, Serialize, schemars::JsonSchema)]
 pub struct RecorderFigures {
-    /// Cycle records dropped.
     pub cycle_records_dropped: u64,
     /// CAN and serial log entries dropped.
     pub log_entries_dropped: u64,

@@ -284,7 +284,6 @@ pub enum Problem {
     /// Two steps with the same name.
     #[error("= \"{name}\" repeats the name of step {first}")]
     DuplicateStepName {
-        /// The name.
         name: String,
         /// 1-based number of the first step with it.
         first: usize,
@@ -336,7 +335,6 @@ pub enum ProcedureError {
     /// The file cannot be read.
     #[error("{}: cannot read the procedure: {source}", file.display())]
     Io {
-        /// The file.
         file: PathBuf,
         /// The OS error.
         source: std::io::Error,
@@ -344,7 +342,6 @@ pub enum ProcedureError {
     /// The file was read and refused; `line` and `key` say where.
     #[error("{}", Located(self))]
     Invalid {
-        /// The file.
         file: PathBuf,
         /// 1-based line of the key (of its table when the key is missing).
         line: usize,

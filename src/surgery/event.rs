@@ -88,12 +88,10 @@ pub enum AbortReason {
         sensor: Sensor,
         /// Consecutive samples lost.
         samples: u32,
-        /// The tolerance.
         tolerance: u32,
     },
     /// The approach travelled `max_distance_mm` without its trigger (no contact within travel).
     ApproachTravel {
-        /// The step.
         step: usize,
         /// Position measured (mm).
         position_mm: f64,
@@ -102,7 +100,6 @@ pub enum AbortReason {
     },
     /// The approach ran `timeout_s` without its trigger.
     ApproachTimeout {
-        /// The step.
         step: usize,
         /// Time in the step (s).
         elapsed_s: f64,
@@ -118,7 +115,6 @@ pub enum AbortReason {
     },
     /// A trigger with `then = "abort"` fired; its `reason` is in the procedure.
     Trigger {
-        /// The step.
         step: usize,
         /// The trigger, in evaluation order (0 = an approach's `until`).
         trigger: usize,
@@ -238,14 +234,12 @@ impl fmt::Display for AbortReason {
 pub enum SequencerEvent {
     /// A step began (procedure time of its start: a natural end hands over at the exact instant).
     PhaseStarted {
-        /// The step.
         step: usize,
         /// When (s).
         t_s: f64,
     },
     /// A trigger fired on this sample.
     Triggered {
-        /// The step.
         step: usize,
         /// The trigger, in evaluation order (0 = an approach's `until`).
         trigger: usize,

@@ -112,7 +112,6 @@ pub struct Plan {
     pub start_mm: f64,
     /// The global limits.
     pub limits: Limits,
-    /// The steps.
     pub steps: Vec<StepPlan>,
     /// The on_abort sequence.
     pub on_abort: Vec<AbortAction>,

@@ -455,7 +455,6 @@ impl Then {
 /// What the runtime does after an abort, in order.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct OnAbort {
-    /// The actions.
     pub actions: Vec<AbortAction>,
 }
 

@@ -58,7 +58,6 @@ pub struct SurgeryReport {
 /// A phase's name and span, as [`phase_errors`] takes them.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PhaseSpan<'a> {
-    /// Name.
     pub name: &'a str,
     /// Start (s).
     pub start_s: f64,

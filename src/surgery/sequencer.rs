@@ -85,10 +85,7 @@ pub enum Status {
     /// No sample observed yet.
     NotStarted,
     /// Step `step` runs.
-    Running {
-        /// The step.
-        step: usize,
-    },
+    Running { step: usize },
     /// Every step is done.
     Completed,
     /// Aborted; on_abort at `stage`.

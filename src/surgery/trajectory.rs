@@ -277,7 +277,6 @@ pub enum PhaseReference {
     Ramp {
         /// Start (procedure time, s).
         t0_s: f64,
-        /// The ramp.
         ramp: ApproachRamp,
     },
     /// A quintic started at `t0_s`.

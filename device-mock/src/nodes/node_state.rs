@@ -11,7 +11,6 @@ pub(crate) const ERROR_REGISTER_GENERIC: u8 = 0x01;
 /// One node's NMT state.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(crate) struct NodeState {
-    /// The node.
     pub node: Node,
     /// Its NMT state (never `BootUp` for longer than the boot-up message).
     pub state: NmtState,

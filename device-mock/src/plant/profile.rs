@@ -181,7 +181,6 @@ pub struct PlantProfile {
     pub hysteresis: Hysteresis,
     /// Frictional heating.
     pub heat: Heat,
-    /// Encoder.
     pub encoder: Encoder,
     /// Output stage and motor constant.
     pub drive: Drive,

@@ -51,7 +51,6 @@ pub enum PdoError {
     /// A mapping entry that is not 8, 16 or 32 bits.
     #[error("mapping entry {entry}: {bits} bits; this mapping takes 8, 16 or 32")]
     UnalignedEntry {
-        /// The entry.
         entry: MappingEntry,
         /// Its bits.
         bits: u8,
@@ -64,10 +63,7 @@ pub enum PdoError {
     },
     /// A mapped object has no value to pack.
     #[error("mapping entry {entry}: the object is not there")]
-    Missing {
-        /// The entry.
-        entry: MappingEntry,
-    },
+    Missing { entry: MappingEntry },
     /// The frame is shorter than the layout needs.
     #[error("PDO 0x{cob_id:03X}: {len} data bytes, the layout needs {needed}")]
     Short {
@@ -265,7 +261,6 @@ pub struct PdoLayout {
     pub cob_id: u16,
     /// The exact data length, if the layout fixes it (a frame of another length is refused).
     pub dlc: Option<u8>,
-    /// The value.
     pub value: PdoSignal,
     /// A status byte, if the PDO has one.
     pub status_byte: Option<u8>,

@@ -238,10 +238,7 @@ pub enum ClientRequest {
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum ServerResponse {
     /// The write (expedited) or its initiation (segmented) is accepted.
-    DownloadAck {
-        /// The object.
-        object: ObjectAddress,
-    },
+    DownloadAck { object: ObjectAddress },
     /// A download segment is accepted.
     DownloadSegmentAck {
         /// The toggle bit of the segment it acknowledges.
@@ -249,14 +246,12 @@ pub enum ServerResponse {
     },
     /// The value, 1..=4 bytes, in one frame.
     UploadExpedited {
-        /// The object.
         object: ObjectAddress,
         /// Its value.
         data: ExpeditedData,
     },
     /// The value follows in segments; `size` bytes (`None`: not indicated).
     UploadInitiate {
-        /// The object.
         object: ObjectAddress,
         /// Its length in bytes.
         size: Option<u32>,

@@ -46,7 +46,6 @@ pub enum TransferError {
     /// The server aborted it.
     #[error("{object}: the node aborted the transfer: {code}")]
     Aborted {
-        /// The object.
         object: ObjectAddress,
         /// The server's abort code.
         code: AbortCode,
@@ -62,7 +61,6 @@ pub enum TransferError {
     /// The answer is not one this step of the transfer expects.
     #[error("{object}: unexpected answer {got} while {waiting}")]
     Unexpected {
-        /// The object.
         object: ObjectAddress,
         /// What came, in words.
         got: &'static str,
@@ -72,7 +70,6 @@ pub enum TransferError {
     /// A segment with the toggle bit of the previous one.
     #[error("{object}: toggle bit not alternated in segment {segment}")]
     Toggle {
-        /// The object.
         object: ObjectAddress,
         /// 0-based segment number.
         segment: u32,
@@ -80,7 +77,6 @@ pub enum TransferError {
     /// More bytes than [`MAX_PAYLOAD`].
     #[error("{object}: {size} bytes exceed the {MAX_PAYLOAD} bytes a transfer may carry")]
     TooLong {
-        /// The object.
         object: ObjectAddress,
         /// The size indicated or reached.
         size: u32,
@@ -88,7 +84,6 @@ pub enum TransferError {
     /// The bytes received differ from the size the server indicated.
     #[error("{object}: the node announced {indicated} bytes and sent {received}")]
     SizeMismatch {
-        /// The object.
         object: ObjectAddress,
         /// Announced in the initiate answer.
         indicated: u32,
@@ -97,10 +92,7 @@ pub enum TransferError {
     },
     /// A download with no data.
     #[error("{object}: nothing to write")]
-    Empty {
-        /// The object.
-        object: ObjectAddress,
-    },
+    Empty { object: ObjectAddress },
 }
 
 impl TransferError {

@@ -110,7 +110,6 @@ pub enum ParamValue {
 /// One `axis param value` item of `SPA`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ParamSetting {
-    /// The axis.
     pub axis: Axis,
     /// The parameter id (`0x9` is the maximum motor output).
     pub param: u32,
@@ -312,7 +311,6 @@ pub struct InterfaceSetting {
 pub struct StoreInterface {
     /// The password (`100` on PI's boxes).
     pub password: Token,
-    /// The settings.
     pub settings: ArrayVec<InterfaceSetting, MAX_AXES>,
 }
 
@@ -321,7 +319,6 @@ pub struct StoreInterface {
 pub struct StoreParameters {
     /// The password (`100` on PI's boxes).
     pub password: Token,
-    /// The settings.
     pub settings: ArrayVec<ParamSetting, MAX_AXES>,
 }
 
