@@ -17,7 +17,10 @@
 //! law, the friction, the surgery), `report.md` showing them, then the tables ([`tables`]), and
 //! `report.json` ([`DemoReport`](crate::report::run_report::DemoReport)).
 
+mod error;
 mod tables;
+
+pub use self::error::DemoError;
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -74,9 +77,6 @@ pub struct DemoOutcome {
     /// The procedure did not complete.
     pub surgery_failed: bool,
 }
-
-/// The error of a demo that could not go on.
-pub type DemoError = Box<dyn std::error::Error + Send + Sync>;
 
 /// One experiment of the demo, done.
 pub(crate) struct Done {
@@ -155,7 +155,7 @@ pub fn run(
                    title: &str,
                    sim: Option<&SimResult>,
                    paper: Option<(f64, f64)>|
-     -> Result<JobOutcome, Box<dyn std::error::Error + Send + Sync>> {
+     -> Result<JobOutcome, DemoError> {
         let mock = pum_device_mock::start(MockConfig {
             mode,
             rt_priority: config.realtime.then_some(crate::soak::MOCK_RT_PRIORITY),
@@ -451,8 +451,14 @@ pub fn run(
                    in-process simulation starts",
         },
     };
-    write_json(&top.report_json(), &report)?;
-    std::fs::write(top.report_md(), md)?;
+    let (json, md_path) = (top.report_json(), top.report_md());
+    write_json(&json, &report).map_err(|source| DemoError::Write { path: json, source })?;
+    crate::record::atomic_file::write_atomically(&md_path, md.as_bytes()).map_err(|source| {
+        DemoError::Write {
+            path: md_path,
+            source,
+        }
+    })?;
     println!(
         "demo wall time {wall_s:.1} s (the figures' {} runs {extra_s:.1} s, drawing the summary \
          figures {figures_s:.1} s)",

@@ -20,7 +20,7 @@ pub(crate) fn demo_spec(
     motion: MotionSpec,
     law: crate::control::LawKind,
     plant: Option<crate::plant::PlantFile>,
-) -> Result<RunSpec, Box<dyn std::error::Error + Send + Sync>> {
+) -> Result<RunSpec, super::DemoError> {
     let can: CanSpec = mock.can_spec().parse()?;
     Ok(RunSpec {
         port: mock.serial_path().to_owned(),
@@ -45,7 +45,7 @@ pub(crate) fn demo_spec(
         safety: SafetyConfig::default(),
         naive_baseline: Duration::from_millis(500),
         heartbeat_wait: Duration::from_secs(1),
-        guard: Some(crate::runtime::output_guard::this_binary()?),
+        guard: Some(crate::runtime::output_guard::this_binary().map_err(super::DemoError::Guard)?),
         record_best_effort: false,
     })
 }

@@ -66,7 +66,8 @@ impl ChatterWatch {
     }
 
     /// The average now (V per sample).
-    pub fn mean_abs_du_v(&self) -> f64 {
+    #[cfg(test)]
+    fn mean_abs_du_v(&self) -> f64 {
         self.mean_abs_du_v
     }
 }
