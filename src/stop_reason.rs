@@ -83,6 +83,8 @@ pub enum StopReason {
         mean_abs_du_v: f64,
         /// The window it is averaged over (ms).
         window_ms: u32,
+        /// The limit it passed (V per sample).
+        limit_v: f64,
     },
     /// The force sensor reports overload.
     ForceOverload,
@@ -307,12 +309,13 @@ impl fmt::Display for StopText<'_> {
             StopReason::Chatter {
                 mean_abs_du_v,
                 window_ms,
+                limit_v,
             } => write!(
                 f,
                 "the control chattered: the drive changed by {mean_abs_du_v:.2} V per sample on \
-                 average over {window_ms} ms (limit {:.0} V; a well-damped law: below 1 V) — \
-                 identify the stage (`pum-bridge identify`) and run with --plant and --gains auto",
-                crate::runtime::chatter_watch::LIMIT_V
+                 average over {window_ms} ms (limit {limit_v:.0} V; a well-damped law: below \
+                 1 V) — identify the stage (`pum-bridge identify`) and run with --plant and \
+                 --gains auto",
             ),
             StopReason::ForceOverload => f.write_str("the force sensor reports overload"),
             StopReason::PositionOutsideLimits {

@@ -62,6 +62,7 @@ impl ChatterWatch {
         (self.mean_abs_du_v > LIMIT_V).then_some(StopReason::Chatter {
             mean_abs_du_v: self.mean_abs_du_v,
             window_ms: self.window_ms,
+            limit_v: LIMIT_V,
         })
     }
 
@@ -102,7 +103,7 @@ mod tests {
         assert!((60..100).contains(&first), "stopped after {first} samples");
         assert!(matches!(
             w.check(),
-            Some(StopReason::Chatter { mean_abs_du_v, window_ms: 250 }) if mean_abs_du_v > LIMIT_V
+            Some(StopReason::Chatter { mean_abs_du_v, window_ms: 250, .. }) if mean_abs_du_v > LIMIT_V
         ));
     }
 
