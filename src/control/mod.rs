@@ -315,6 +315,20 @@ impl LawKind {
         }
     }
 
+    /// The share of a delay that is only estimated (an upper end, as the link budget's) the law
+    /// compensates. ITSMAIBC's one-step predictor takes all of it: over-compensated by 0.66
+    /// samples it still runs at 0.1 V per sample on a 5 Hz sine. The delay-aware ESO of the
+    /// three benchmarks chatters over-compensated (0.76 samples compensated of a 0.1-sample
+    /// delay: 7–8 V per sample, 30–45 % at the rails); half the estimate holds at 0.09–0.17 V per
+    /// sample whether the delay is 0.1 or 0.76 samples (offline, m663, 1 kHz). A measured delay
+    /// is compensated whole by every law.
+    pub fn share_of_estimated_delay(self) -> f64 {
+        match self {
+            LawKind::Itsmaibc => 1.0,
+            LawKind::PidEso | LawKind::AibcEso | LawKind::PidsmcEso => 0.5,
+        }
+    }
+
     /// The paper's label: `ITSMAIBC`, `PID + ESO`, `AIBC + ESO`, `PIDSMC + ESO`.
     pub fn paper_label(self) -> &'static str {
         match self {

@@ -104,6 +104,18 @@ fn mm(v: Option<(f64, f64)>) -> (String, String) {
     }
 }
 
+/// The error columns both tables show for a cell, as text: stack e_rms and e_max, simulation
+/// e_rms and e_max, the paper's two, and the stack-vs-simulation note.
+fn error_cells(d: &Done) -> [String; 7] {
+    let (stack, sim, paper, note) = cell_figures(d);
+    let (a, b) = mm(stack);
+    let (c, e) = mm(sim);
+    let (p, q) = paper.map_or(("-".into(), "-".into()), |(x, y)| {
+        (format!("{x:.4}"), format!("{y:.4}"))
+    });
+    [a, b, c, e, p, q, note]
+}
+
 /// The terminal table: full stack, simulation, paper, per cell.
 pub(crate) fn comparison_table(done: &[Done]) -> String {
     let mut s = String::new();
@@ -120,12 +132,7 @@ pub(crate) fn comparison_table(done: &[Done]) -> String {
         "stack vs sim",
     );
     for d in done {
-        let (stack, sim, paper, note) = cell_figures(d);
-        let (a, b) = mm(stack);
-        let (c, e) = mm(sim);
-        let (p, q) = paper.map_or(("-".into(), "-".into()), |(x, y)| {
-            (format!("{x:.4}"), format!("{y:.4}"))
-        });
+        let [a, b, c, e, p, q, note] = error_cells(d);
         let _ = writeln!(
             s,
             "{:<26} {a:>10} {b:>10}  {c:>10} {e:>10}  {p:>8} {q:>8}  {note:<12} {}",
@@ -142,12 +149,7 @@ pub(crate) fn markdown_table(done: &[Done]) -> String {
         "| experiment | stack e_rms mm | stack e_max mm | sim e_rms mm | sim e_max mm | paper e_rms | paper e_max | stack vs sim | verdict | saturated | mean \\|Δu\\| V | jitter p99 µs | latency p50 µs |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for d in done {
-        let (stack, sim, paper, note) = cell_figures(d);
-        let (a, b) = mm(stack);
-        let (c, e) = mm(sim);
-        let (p, q) = paper.map_or(("-".into(), "-".into()), |(x, y)| {
-            (format!("{x:.4}"), format!("{y:.4}"))
-        });
+        let [a, b, c, e, p, q, note] = error_cells(d);
         let result = d.outcome.result.as_ref().ok();
         // Saturation and chatter beside the errors: a law chattering at ±10 V can show small
         // errors (control.md on AIBC+ESO), so the table must not show the errors alone.

@@ -431,38 +431,29 @@ fn compensation(
         // The delay the pre-flight expects: the link's and the host's (SYNC → samples → the
         // law → the writer). Compensating only the link's left a quarter sample that the
         // pre-flight's simulation — rightly — saw chatter at 1.8 V per sample with ITSMAIBC.
-        //
-        // The estimate is an upper end: a pty or a fast adapter adds next to nothing (the mock's
-        // realtime stage: 0.1 samples where the estimate over usb is 0.76). ITSMAIBC's predictor
-        // takes the whole estimate: over-compensated by 0.66 samples it still runs smoothly
-        // (0.1 V per sample on a 5 Hz sine). The delay-aware ESO of the three benchmarks does
-        // not: compensating 0.76 samples of a 0.1-sample delay, each chatters at 7–8 V per
-        // sample, 30–45 % at the rails; compensating half the estimate, each runs at 0.09–0.17 V
-        // per sample whether the delay is 0.1 or 0.76 samples (offline, m663, 1 kHz).
+        // The estimate is an upper end (a pty or a fast adapter adds next to nothing: the mock's
+        // realtime stage 0.1 samples where the estimate over usb is 0.76): each law takes its
+        // share of it (LawKind::share_of_estimated_delay).
         (Compensation::Auto, Pace::Realtime) => {
             let whole = expected.samples.min(MAX_DELAY_SAMPLES);
+            let share = spec.law.share_of_estimated_delay();
             let link = format!(
                 "the link's {:.3} ms ({}) and the host's {:.3} ms",
                 budget.expected_delay_s * 1e3,
                 budget.link,
                 super::preflight::HOST_LATENCY_S * 1e3
             );
-            if spec.law == crate::control::LawKind::Itsmaibc {
-                (
-                    whole,
-                    format!("auto: the expected delay, {whole:.3} samples: {link}"),
-                )
+            let note = if share == 1.0 {
+                format!("auto: the expected delay, {whole:.3} samples: {link}")
             } else {
-                (
-                    whole / 2.0,
-                    format!(
-                        "auto: half the expected delay, {:.3} of {whole:.3} samples ({link}): the \
-                         delay-aware ESO chatters when it compensates more delay than there is, \
-                         and the estimate is an upper end (a measured delay: --plant)",
-                        whole / 2.0
-                    ),
+                format!(
+                    "auto: {share} of the expected delay, {:.3} of {whole:.3} samples ({link}): \
+                     the delay-aware ESO chatters when it compensates more delay than there is, \
+                     and the estimate is an upper end (a measured delay: --plant)",
+                    whole * share
                 )
-            }
+            };
+            (whole * share, note)
         }
         (Compensation::Auto, Pace::Free) => match mock_clock {
             Some(MockClock::Lockstep {
