@@ -138,13 +138,20 @@ fn a_stuck_encoder_in_real_time_is_stopped_by_the_stuck_rule_on_wall_clock_time(
     );
     assert!(stop.detected >= onset);
     assert_eq!(stop.zero, stop.detected, "the detecting cycle drives 0");
+    // Every reading that came after the onset is the frozen one. A cycle whose reading did not
+    // come (a loaded host) is held, extrapolated from the readings before it, and is no reading.
     let trace = &run.folder.trace;
-    let frozen = trace.position_mm[onset];
+    let read: Vec<f64> = (onset..=stop.zero)
+        .filter(|&k| trace.encoder_status[k] == SampleStatus::Ok)
+        .map(|k| trace.position_mm[k])
+        .collect();
     assert!(
-        trace.position_mm[onset..=stop.zero]
-            .iter()
-            .all(|&y| y == frozen),
-        "the reading stood still from the onset"
+        read.len() >= 3,
+        "three still readings before the stop, got {read:?}"
+    );
+    assert!(
+        read.iter().all(|&y| y == read[0]),
+        "the reading stood still from the onset: {read:?}"
     );
     let x = |j: usize| run.truth_at(j).x_mm;
     println!(

@@ -7,7 +7,8 @@ pub enum SampleStatus {
     /// It came in time.
     #[default]
     Ok,
-    /// It did not come: the last value was held (DESIGN.md: once).
+    /// It did not come: the cycle ran on the held value, the last reading moved on by its
+    /// slope (`runtime::sample_guard`).
     Held,
     /// It did not come again: the run stops on this cycle.
     Lost,
