@@ -54,10 +54,13 @@ impl fmt::Display for Mode {
 /// The serial link between host and box.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum Link {
-    /// USB (the C-867.160's ttyUSB/ttyACM): no byte pacing; bytes take effect when the mock
-    /// reads them. The 1 ms USB full-speed frame is not emulated.
+    /// USB (the C-867.160's ttyUSB/ttyACM) as a pty: no pacing; bytes take effect when the
+    /// mock reads them (`usb`).
     #[default]
     Usb,
+    /// USB full speed with its 1 ms frame (`usb:frame`): bytes cross at the next frame start,
+    /// 64 to a frame either way (`link.rs`).
+    UsbFramed,
     /// RS-232 8N1 at `baud`: every byte takes 10 bit times in either direction.
     Rs232 {
         /// Bits per second (115200 is what every PI example uses).
@@ -69,6 +72,7 @@ impl fmt::Display for Link {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             Link::Usb => f.write_str("usb"),
+            Link::UsbFramed => f.write_str("usb:frame"),
             Link::Rs232 { baud } => write!(f, "rs232:{baud}"),
         }
     }
@@ -77,10 +81,12 @@ impl fmt::Display for Link {
 impl FromStr for Link {
     type Err = ConfigParseError;
 
-    /// `usb` or `rs232:BAUD`.
+    /// `usb`, `usb:frame` or `rs232:BAUD`.
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        if s == "usb" {
-            return Ok(Link::Usb);
+        match s {
+            "usb" => return Ok(Link::Usb),
+            "usb:frame" => return Ok(Link::UsbFramed),
+            _ => {}
         }
         let Some(baud) = s.strip_prefix("rs232:") else {
             return Err(ConfigParseError::UnknownLink { text: s.to_owned() });
@@ -383,6 +389,9 @@ mod tests {
     #[test]
     fn links_and_transports_parse_as_the_cli_spells_them() {
         assert_eq!("usb".parse::<Link>(), Ok(Link::Usb));
+        assert_eq!("usb:frame".parse::<Link>(), Ok(Link::UsbFramed));
+        assert_eq!(Link::UsbFramed.to_string(), "usb:frame");
+        assert!("usb:frames".parse::<Link>().is_err());
         assert_eq!(
             "rs232:115200".parse::<Link>(),
             Ok(Link::Rs232 { baud: 115_200 })

@@ -152,7 +152,9 @@ impl Rig {
         let start_counts = (cfg.start_position_mm / resolution_mm).round() as i64;
         let rs_baud = match cfg.link {
             crate::config::Link::Rs232 { baud } => baud,
-            crate::config::Link::Usb => crate::controller::interface::DEFAULT_BAUD,
+            crate::config::Link::Usb | crate::config::Link::UsbFramed => {
+                crate::controller::interface::DEFAULT_BAUD
+            }
         };
         let nonvolatile = NonVolatile::factory(identity::AXIS, rs_baud);
         let ctl = BoxState::power_on(

@@ -1,6 +1,7 @@
 //! The serial link's time: at rs232:115200 a 1 kHz stream of 13-byte `SMO` lines does not fit
 //! (13 bytes per ms need 130 kbit/s) and falls ever further behind; over USB it does not.
-//! Answers leave at the UART rate too.
+//! Answers leave at the UART rate too. Over USB in its 1 ms frames (`usb:frame`) the stream keeps
+//! up, each line waiting for its frame, and a long answer takes a frame per 64 bytes.
 //!
 //! The assertions are physics lower bounds that a slow machine cannot violate (2000 lines of
 //! 13 bytes cannot have crossed a 115200 line in less than 2.257 s); the backlog's growth is
@@ -118,5 +119,58 @@ fn answers_leave_at_the_uart_rate() {
         hlp.len(),
         took * 1e3,
         bound * 1e3
+    );
+}
+
+#[test]
+fn usb_frames_keep_up_with_a_1_khz_smo_stream_each_line_waiting_for_its_frame() {
+    let m = mock(MockConfig {
+        link: Link::UsbFramed,
+        ..MockConfig::default()
+    });
+    let (done, backlog) = smo_stream(&m);
+    let s = m.stats();
+    println!(
+        "usb:frame, 1 kHz × 13 B: all executed after {done:.3} s of writing for 2.0 s; \
+         wait for the frame, sampled every 250 ms: {:?} ms; max {:.3} ms",
+        backlog
+            .iter()
+            .map(|b| (b * 1e6).round() / 1e3)
+            .collect::<Vec<_>>(),
+        s.serial_max_backlog_s * 1e3
+    );
+    // A line waits for the next frame: some wait, and 13 bytes a millisecond fill a fifth of
+    // the frames' 64 kB/s, so the wait does not grow (a bound with room for a stalled writer
+    // bunching a few lines into one frame).
+    assert!(s.serial_max_backlog_s > 0.0, "the frames pace the line");
+    assert!(
+        done < 2.0 + 1.0,
+        "{LINES} lines executed only after {done:.3} s"
+    );
+}
+
+#[test]
+fn a_long_answer_over_usb_frames_takes_a_frame_per_64_bytes() {
+    let m = mock(MockConfig {
+        link: Link::UsbFramed,
+        ..MockConfig::default()
+    });
+    let mut g = Gcs::open(&m);
+    let t0 = Instant::now();
+    let hlp = g.query("HLP?");
+    let took = t0.elapsed().as_secs_f64();
+    // Its last 64 bytes cross at least one frame per 64 bytes before them after its first.
+    let frames = (hlp.len() + 1).div_ceil(64) - 1;
+    assert!(frames >= 10, "HLP? is long ({} bytes)", hlp.len());
+    let bound = frames as f64 * 1e-3;
+    assert!(
+        took >= bound - 1e-4,
+        "{} bytes in {took:.4} s < {bound:.4} s",
+        hlp.len()
+    );
+    println!(
+        "HLP? ({} bytes) took {:.1} ms over USB frames ({frames} frames at least)",
+        hlp.len(),
+        took * 1e3
     );
 }

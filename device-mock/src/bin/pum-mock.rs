@@ -121,8 +121,9 @@ struct Cli {
     /// The same as a period (ms): the old spelling of `--rate`.
     #[arg(long, value_name = "MS", hide = true, conflicts_with = "rate")]
     period_ms: Option<f64>,
-    /// Serial link: usb or rs232:BAUD.
-    #[arg(long, value_name = "usb|rs232:BAUD", default_value = "usb")]
+    /// Serial link: usb (a pty, no pacing), usb:frame (USB full speed's 1 ms frames, 64 bytes
+    /// each way per frame) or rs232:BAUD.
+    #[arg(long, value_name = "usb|usb:frame|rs232:BAUD", default_value = "usb")]
     link: Link,
     /// free or membrane.
     #[arg(long, value_name = "SCENARIO", default_value = "free", value_parser = ["free", "membrane"])]

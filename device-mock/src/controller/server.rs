@@ -50,7 +50,7 @@ struct Outgoing {
     ready: Instant,
     /// Reboot generation it belongs to: answers of an earlier one are dropped.
     generation: u64,
-    /// The line's byte time when it was composed (None: unpaced).
+    /// The line's byte time when it was composed (None: USB, which has none).
     byte_time: Option<Duration>,
 }
 
@@ -144,15 +144,17 @@ fn write_loop(
             Err(RecvTimeoutError::Timeout) => continue,
             Err(RecvTimeoutError::Disconnected) => break,
         };
-        pacer.set_byte_time(item.byte_time);
+        if let Some(byte_time) = item.byte_time {
+            pacer.set_byte_time(byte_time);
+        }
         let mut written = 0;
-        match pacer.byte_time() {
-            None => {
+        match pacer.paced() {
+            false => {
                 written = write_patiently(&mut port, &item.bytes, WRITE_PATIENCE, closer);
             }
-            Some(_) => {
-                // Byte k leaves at start + (k + 1)·byte_time; write whatever is due, sleep to
-                // the next.
+            true => {
+                // Each byte leaves when the line has carried it (after the bytes before it, or
+                // in its frame); write whatever is due, sleep to the next.
                 let due: Vec<Instant> = (0..item.bytes.len())
                     .map(|_| pacer.pass(item.ready, 1))
                     .collect();
@@ -241,7 +243,7 @@ impl Executor {
     /// The box's rate on an RS-232 link (None over USB).
     fn box_baud(&self) -> Option<u32> {
         match self.link {
-            Link::Usb => None,
+            Link::Usb | Link::UsbFramed => None,
             Link::Rs232 { .. } => Some(self.shared.lock().ctl.interface.rs_baud),
         }
     }
@@ -254,9 +256,11 @@ impl Executor {
 
     /// Paces the line at the box's present rate.
     fn follow_box_baud(&mut self) {
-        if let Some(baud) = self.box_baud() {
-            self.pacer
-                .set_byte_time(crate::link::byte_time(Link::Rs232 { baud }));
+        if let Some(byte_time) = self
+            .box_baud()
+            .and_then(|baud| crate::link::byte_time(Link::Rs232 { baud }))
+        {
+            self.pacer.set_byte_time(byte_time);
         }
     }
 
@@ -371,7 +375,7 @@ impl Executor {
             }
             rig.stats.answers += 1;
             let byte_time = match self.link {
-                Link::Usb => None,
+                Link::Usb | Link::UsbFramed => None,
                 Link::Rs232 { .. } => crate::link::byte_time(Link::Rs232 {
                     baud: rig.ctl.interface.rs_baud,
                 }),
