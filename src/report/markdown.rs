@@ -301,7 +301,8 @@ pub fn run_section(
         s,
         "\nSamples late / missing: encoder {} / {}, force {} / {}. Serial {:.2} B per cycle \
          (the link carries {:.2}); output queue depth max {}; drives refused {}; recorder \
-         dropped {} (must be 0); CAN bus load {:.1} %; overruns {}.{}{}\n",
+         dropped {} (must be 0); CAN bus load {:.1} %; overruns {} (the deadlines slipped \
+         {:.1} ms in all).{}{}\n",
         t.encoder.counts.late,
         t.encoder.counts.missing,
         t.force.counts.late,
@@ -313,6 +314,7 @@ pub fn run_section(
         t.recorder_dropped,
         t.can_bus_load_percent,
         t.overruns,
+        t.slipped_ms,
         t.jitter_ratio_vs_naive
             .map(|r| format!(" Jitter p99 vs the naive loop: ×{r:.3}."))
             .unwrap_or_default(),

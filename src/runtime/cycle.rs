@@ -17,7 +17,7 @@ use pum_protocols::can::SyncCounter;
 use pum_protocols::gcs::drive::{smo_from_volts, volts_from_smo};
 
 use super::chatter_watch::ChatterWatch;
-use super::deadline::DeadlineClock;
+use super::deadline::{DeadlineClock, Wake};
 use super::interrupt;
 use super::sample_guard::{SampleGuard, SampleView};
 use super::stuck_encoder::StuckEncoderWatch;
@@ -205,7 +205,8 @@ pub struct MotionRun {
 
 /// A test seam, and nothing else: `PUM_BRIDGE_INJECT=panic:N` panics in the cycle thread at
 /// cycle N (the session catches it and stops the motor the normal way); `abort:N` aborts the
-/// process there (nothing in it can stop the motor: the output guard must).
+/// process there (nothing in it can stop the motor: the output guard must); `stall:N` stalls the
+/// cycle thread for [`INJECTED_STALL`] before cycle N's deadline (the deadlines slip).
 pub const INJECT_ENV: &str = "PUM_BRIDGE_INJECT";
 
 /// What [`INJECT_ENV`] injects.
@@ -213,7 +214,13 @@ pub const INJECT_ENV: &str = "PUM_BRIDGE_INJECT";
 enum Injected {
     Panic,
     Abort,
+    /// The cycle's thread sleeps [`INJECTED_STALL`] before it waits for its deadline: a host
+    /// that stalled the thread.
+    Stall,
 }
+
+/// How long `stall:N` stalls cycle N.
+pub const INJECTED_STALL: Duration = Duration::from_millis(30);
 
 fn injected_from_env() -> Option<(Injected, u64)> {
     let text = std::env::var(INJECT_ENV).ok()?;
@@ -222,6 +229,7 @@ fn injected_from_env() -> Option<(Injected, u64)> {
     match what {
         "panic" => Some((Injected::Panic, cycle)),
         "abort" => Some((Injected::Abort, cycle)),
+        "stall" => Some((Injected::Stall, cycle)),
         _ => None,
     }
 }
@@ -365,20 +373,19 @@ impl MotionRun {
             match what {
                 Injected::Panic => panic!("injected at cycle {k} ({INJECT_ENV})"),
                 Injected::Abort => std::process::abort(),
+                Injected::Stall => std::thread::sleep(INJECTED_STALL),
             }
         }
         // 1. The deadline: absolute, t_k = start + k·Ts (realtime); at once in free pace,
         //    where the lockstep mock's plant stands still until this cycle's SYNC.
-        let deadline = self.clock.deadline(k);
-        let woke = match self.pace {
+        //    A wake-up more than a period late slips the grid instead of catching up
+        //    (deadline.rs): `deadline` is this cycle's, on the grid after the wait.
+        let wake = match self.pace {
             Pace::Realtime => self.clock.wait_for(k),
-            Pace::Free => Instant::now(),
+            Pace::Free => Wake::unpaced(Instant::now()),
         };
-        let due = match self.pace {
-            Pace::Realtime => deadline,
-            Pace::Free => woke,
-        };
-        self.timing.woke(woke, due);
+        let deadline = self.clock.deadline(k);
+        self.timing.woke(&wake);
         let interrupts = interrupt::interrupts();
         if interrupts > self.interrupts_seen {
             if k == 0 {

@@ -185,6 +185,7 @@ pub fn finish(mut run: MotionRun, ctx: RunContext, spec: &RunSpec) -> RunResult 
         period_jitter_us_p99: period_error.p99_us,
         period_jitter_us_max: period_error.max_us,
         overruns: timing.overruns,
+        slipped_ms: timing.slipped.as_secs_f64() * 1e3,
         latency_us_p50: latency.p50_us,
         latency_us_p99: latency.p99_us,
         latency_us_max: latency.max_us,

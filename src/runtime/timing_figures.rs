@@ -13,6 +13,7 @@ use std::time::{Duration, Instant};
 use serde::Serialize;
 
 use super::Pace;
+use super::deadline::Wake;
 use super::timing::{MicrosHistogram, Percentiles};
 use crate::can::NodeSampleCounts;
 
@@ -33,8 +34,11 @@ pub struct CycleTiming {
     pub bridge_added: MicrosHistogram,
     /// Deepest drive queue seen behind a write.
     pub max_queue_depth: usize,
-    /// Cycles whose deadline had passed before the previous cycle ended (realtime pace).
+    /// Cycles that woke more than a period after their deadline (realtime pace); each slipped
+    /// the grid (deadline.rs).
     pub overruns: u64,
+    /// What the overruns slipped the grid by, in all.
+    pub slipped: Duration,
     last_wake: Option<Instant>,
     period: Duration,
 }
@@ -54,23 +58,25 @@ impl CycleTiming {
             bridge_added: MicrosHistogram::new(),
             max_queue_depth: 0,
             overruns: 0,
+            slipped: Duration::ZERO,
             last_wake: None,
             period,
         }
     }
 
-    /// The cycle woke at `woke` for a deadline at `deadline`.
+    /// The cycle's wait for its deadline ended.
     #[inline]
-    pub fn woke(&mut self, woke: Instant, deadline: Instant) {
+    pub fn woke(&mut self, wake: &Wake) {
         if let Some(last) = self.last_wake {
-            let period = woke.saturating_duration_since(last);
+            let period = wake.woke.saturating_duration_since(last);
             let error = period.abs_diff(self.period);
             self.period_error.record(micros(error));
         }
-        if woke.saturating_duration_since(deadline) > self.period {
+        if let Some(late) = wake.slipped {
             self.overruns += 1;
+            self.slipped += late;
         }
-        self.last_wake = Some(woke);
+        self.last_wake = Some(wake.woke);
     }
 
     /// SYNC at `sync`, both samples in at `samples_in`.
@@ -146,8 +152,12 @@ pub struct RunTiming {
     pub period_jitter_us_p99: Option<u64>,
     /// Period error max (µs).
     pub period_jitter_us_max: Option<u64>,
-    /// Cycles that woke more than a period after their deadline.
+    /// Cycles that woke more than a period after their deadline: each moved the later deadlines
+    /// to its wake-up rather than run the missed ones at once.
     pub overruns: u64,
+    /// What the overruns moved the deadlines by, in all (ms): the run's time (k·period) is this
+    /// far behind the wall clock at its end.
+    pub slipped_ms: f64,
     /// SYNC → drive written p50 (µs).
     pub latency_us_p50: Option<u64>,
     /// SYNC → drive written p99 (µs).

@@ -33,7 +33,8 @@ pub use runtime_support::{bridge, strings};
 /// What the bridge runs.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Motion {
-    /// `track --wave sine --amp 2 --freq 5 --duration S` around the start at 9 mm.
+    /// `track --wave sine --amp 2 --freq 5 --duration S` around the start at 9 mm (in real time
+    /// `--amp 1 --freq 1`).
     Track {
         /// `--duration`, s.
         duration_s: f64,
@@ -122,12 +123,22 @@ pub fn run_against(mock: &MockHandle, motion: Motion, timing: Timing, extra: &[&
         Timing::Realtime => "realtime",
     };
     let args = match motion {
-        Motion::Track { duration_s } => BridgeArgs::new("track", mock)
-            .opt("--wave", "sine")
-            .opt("--amp", 2)
-            .opt("--freq", 5)
-            .opt("--duration", duration_s)
-            .opt("--naive-baseline-s", 0),
+        Motion::Track { duration_s } => {
+            // On the wall clock a slower, smaller wave: a shared host that stalls the loop and
+            // the mock for milliseconds (seen: SYNC → samples p90 1 ms, loops 30 ms behind) can
+            // make a 5 Hz 2 mm run chatter or leave its window before the fault fires at 1 s —
+            // a correct stop, but not the fault under test.
+            let (freq_hz, amp_mm) = match timing {
+                Timing::Lockstep => (5, 2),
+                Timing::Realtime => (1, 1),
+            };
+            BridgeArgs::new("track", mock)
+                .opt("--wave", "sine")
+                .opt("--amp", amp_mm)
+                .opt("--freq", freq_hz)
+                .opt("--duration", duration_s)
+                .opt("--naive-baseline-s", 0)
+        }
         Motion::Surgery => BridgeArgs::new("surgery", mock).opt(
             "--procedure",
             concat!(env!("CARGO_MANIFEST_DIR"), "/scripts/vta-surgery.toml"),

@@ -112,9 +112,15 @@ impl Drop for MockProcess {
 
 /// Runs `pum-bridge ARGS` to its end (killed after [`CHILD_TIMEOUT`]).
 pub fn bridge(args: &[String]) -> Output {
+    bridge_with_env(args, &[])
+}
+
+/// [`bridge`] with these environment variables set.
+pub fn bridge_with_env(args: &[String], env: &[(&str, &str)]) -> Output {
     let child = Command::new(bridge_exe())
         .args(args)
         .env("RUST_LOG", "warn")
+        .envs(env.iter().copied())
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
@@ -243,6 +249,11 @@ impl BridgeArgs {
     /// Runs `pum-bridge` with these arguments to its end ([`bridge`]).
     pub fn run(&self) -> Output {
         bridge(&self.0)
+    }
+
+    /// [`run`](Self::run) with these environment variables set.
+    pub fn run_with_env(&self, env: &[(&str, &str)]) -> Output {
+        bridge_with_env(&self.0, env)
     }
 }
 
