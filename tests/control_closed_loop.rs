@@ -172,6 +172,45 @@ fn delay_aware_eso_repairs_one_sample_of_delay() {
     }
 }
 
+/// The link budget's realtime estimate over USB: half a frame plus 0.25 ms for the host, at
+/// 1 kHz (src/gcs/link_budget.rs; the realtime report's `compensation.applied_samples`).
+const USB_ESTIMATE_SAMPLES: f64 = 0.7587;
+
+#[test]
+fn an_estimated_delay_is_compensated_by_the_share_each_law_survives() {
+    // The estimate is an upper end: the real delay may be a tenth of a sample (a pty) or all of
+    // it (a USB frame). The delay-aware ESO over-compensated chatters — on (47) at a real 0.1
+    // samples AIBC + ESO runs at 0.13 V per sample compensating 0.3 and at 9.1 V compensating
+    // 0.38; under-compensated it holds down to 0.1 of a real 0.76 — so the ESO laws take a
+    // quarter of an estimate (0.19 samples) and hold at both ends; ITSMAIBC's predictor, the
+    // other way round (it chatters under-compensated, 5 V per sample compensating 0.38 of 0.76),
+    // takes all of it.
+    for law in LawKind::ALL {
+        let share = law.share_of_estimated_delay();
+        let compensated = share * USB_ESTIMATE_SAMPLES;
+        for real in [0.1, USB_ESTIMATE_SAMPLES] {
+            let r = run(config(law, GainSet::Stable, compensated), real, 0.3, &sine(), 1.0);
+            assert!(
+                r.du_mean_v < 0.5 && r.e_max_mm < 0.05,
+                "{law} compensating {compensated:.3} of a real {real} samples: {r:?}"
+            );
+        }
+        if share < 1.0 {
+            let whole = run(
+                config(law, GainSet::Stable, USB_ESTIMATE_SAMPLES),
+                0.1,
+                0.3,
+                &sine(),
+                1.0,
+            );
+            assert!(
+                whole.du_mean_v > 2.0,
+                "{law} compensating the whole estimate of a 0.1-sample delay chatters: {whole:?}"
+            );
+        }
+    }
+}
+
 #[test]
 fn laws_work_at_800_hz_with_the_eso_scaled_to_the_rate() {
     let ts = SamplePeriod::from_rate_hz(800.0).unwrap();
@@ -234,3 +273,4 @@ fn the_paper_eso_is_at_its_limit_at_1_khz() {
         assert_eq!(r.du_mean_v < 0.1, stable, "itsmaibc at {rate} Hz: {r:?}");
     }
 }
+

@@ -315,17 +315,21 @@ impl LawKind {
         }
     }
 
-    /// The share of a delay that is only estimated (an upper end, as the link budget's) the law
-    /// compensates. ITSMAIBC's one-step predictor takes all of it: over-compensated by 0.66
-    /// samples it still runs at 0.1 V per sample on a 5 Hz sine. The delay-aware ESO of the
-    /// three benchmarks chatters over-compensated (0.76 samples compensated of a 0.1-sample
-    /// delay: 7–8 V per sample, 30–45 % at the rails); half the estimate holds at 0.09–0.17 V per
-    /// sample whether the delay is 0.1 or 0.76 samples (offline, m663, 1 kHz). A measured delay
-    /// is compensated whole by every law.
+    /// The share of a delay that is only estimated (an upper end, as the link budget's: 0.76
+    /// samples over USB at 1 kHz, where a pty makes 0.1 and a USB frame up to 1) the law
+    /// compensates, so that it holds wherever in that range the real delay is. ITSMAIBC's
+    /// one-step predictor tolerates over-compensation (0.03 V per sample on (47) compensating
+    /// 0.76 of a real 0.1) and not under-compensation (5 V compensating 0.38 of 0.76): it takes
+    /// all of it. The delay-aware ESO of the three benchmarks is the other way round: AIBC + ESO
+    /// at a real 0.1 samples runs at 0.13 V per sample compensating 0.3 and chatters at 9.1 V
+    /// compensating 0.38, while compensating 0.1 of a real 0.76 holds; a quarter of the estimate
+    /// (0.19 samples) holds all three at both ends, on (47) and on the mock's m663 (offline grid,
+    /// 1 kHz, `tests/control_closed_loop.rs`; lockstep m663 5 Hz: 0.09–0.22 V per sample). A
+    /// measured delay is compensated whole by every law.
     pub fn share_of_estimated_delay(self) -> f64 {
         match self {
             LawKind::Itsmaibc => 1.0,
-            LawKind::PidEso | LawKind::AibcEso | LawKind::PidsmcEso => 0.5,
+            LawKind::PidEso | LawKind::AibcEso | LawKind::PidsmcEso => 0.25,
         }
     }
 
