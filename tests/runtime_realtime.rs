@@ -31,10 +31,9 @@ fn a_stalled_cycle_slips_the_deadlines_instead_of_racing_to_catch_up() {
     let output = BridgeArgs::new("track", &mock)
         .opt("--pace", "realtime")
         .opt("--duration", 2)
-        .opt("--controller", "pid_eso")
         .opt("--wave", "sine")
         .opt("--freq", 1)
-        .opt("--amp", 0.2)
+        .opt("--amp", 1)
         .opt("--max-consecutive-misses", 1000)
         .out(&out)
         .run_with_env(&[("PUM_BRIDGE_INJECT", &format!("stall:{N}"))]);
@@ -74,13 +73,12 @@ fn a_realtime_run_reports_jitter_latency_and_the_naive_baseline() {
     let output = BridgeArgs::new("track", &mock)
         .opt("--pace", "realtime")
         .opt("--duration", 3)
-        // A slow, small wave with PID + ESO: under a full parallel test run the wall-clock loop
-        // sees late samples and varying delay, which ITSMAIBC (very delay-sensitive) may not
-        // survive inside its 1 mm window; this test is about the figures.
-        .opt("--controller", "pid_eso")
+        // A slow wave: a shared host that stalls the loop and the mock for milliseconds can make
+        // a faster one chatter or leave its window (a correct stop, but this test is about the
+        // figures). ITSMAIBC survived that in the fault matrix where PID + ESO did not.
         .opt("--wave", "sine")
         .opt("--freq", 1)
-        .opt("--amp", 0.5)
+        .opt("--amp", 1)
         .opt("--naive-baseline-s", 0.5)
         // A loaded test machine misses the 0.6 ms sample deadline now and then; this test is
         // about the figures, not about that (runtime_safety.rs tests the hold-once rule).
@@ -144,15 +142,13 @@ fn a_realtime_run_reports_jitter_latency_and_the_naive_baseline() {
         "{rt}"
     );
     assert_eq!(rt["threads"][1]["priority"], 79);
-    // Auto compensation in realtime pace for an ESO law is a quarter of the expected delay (the
-    // link's, USB: half a frame, 0.509 ms, and the host's 0.25 ms): the delay-aware ESO chatters
-    // over-compensated and the estimate is an upper end (this run chattered at 9 V per sample
-    // compensating all of it; LawKind::share_of_estimated_delay, the offline grid in
-    // control_closed_loop.rs). How well the run then goes is the host's as much as the law's:
-    // printed, not asserted.
+    // Auto compensation in realtime pace: ITSMAIBC takes the whole expected delay (the link's,
+    // USB: half a frame, 0.509 ms, and the host's 0.25 ms); the ESO laws a quarter of it
+    // (LawKind::share_of_estimated_delay, the offline grid in control_closed_loop.rs). How well
+    // the run then goes is the host's as much as the law's: printed, not asserted.
     let c = &folder.run()["compensation"];
     assert!(
-        (c["applied_samples"].as_f64().unwrap() - 0.7587 / 4.0).abs() < 1e-3,
+        (c["applied_samples"].as_f64().unwrap() - 0.7587).abs() < 1e-3,
         "{c}"
     );
     println!(
