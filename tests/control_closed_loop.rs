@@ -189,7 +189,13 @@ fn an_estimated_delay_is_compensated_by_the_share_each_law_survives() {
         let share = law.share_of_estimated_delay();
         let compensated = share * USB_ESTIMATE_SAMPLES;
         for real in [0.1, USB_ESTIMATE_SAMPLES] {
-            let r = run(config(law, GainSet::Stable, compensated), real, 0.3, &sine(), 1.0);
+            let r = run(
+                config(law, GainSet::Stable, compensated),
+                real,
+                0.3,
+                &sine(),
+                1.0,
+            );
             assert!(
                 r.du_mean_v < 0.5 && r.e_max_mm < 0.05,
                 "{law} compensating {compensated:.3} of a real {real} samples: {r:?}"
@@ -273,4 +279,3 @@ fn the_paper_eso_is_at_its_limit_at_1_khz() {
         assert_eq!(r.du_mean_v < 0.1, stable, "itsmaibc at {rate} Hz: {r:?}");
     }
 }
-

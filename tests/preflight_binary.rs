@@ -210,3 +210,52 @@ fn a_long_run_that_winds_up_is_refused_and_a_forgetting_adaptation_runs_it() {
     let du = last.windows(2).map(|w| (w[1] - w[0]).abs()).sum::<f64>() / (last.len() - 1) as f64;
     assert!(du < 0.1, "mean |Δu| over the last 20 s: {du} V per sample");
 }
+
+#[test]
+fn realtime_an_eso_law_over_compensated_at_the_low_end_of_the_delay_is_refused() {
+    // The link budget's 0.76 samples over USB are an upper end; the mock's bare pty adds 0.1.
+    // AIBC + ESO compensating 0.5 passes at 0.76 but chatters at the low end (0.11: the wire and
+    // the fastest host): refused before any motion, the low end's figures in report.json. The
+    // law's own share of the estimate (--compensate auto: a quarter) passes at both ends.
+    let mock = MockProcess::start(&["--mode", "realtime"]);
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("refused");
+    let realtime = |out: &std::path::Path, compensate: &str| {
+        BridgeArgs::new("track", &mock)
+            .opt("--pace", "realtime")
+            .opt("--controller", "aibc_eso")
+            .opt("--compensate", compensate)
+            .opt("--wave", "sine")
+            .opt("--freq", 1)
+            .opt("--amp", 1)
+            .opt("--duration", 1)
+            .out(out)
+            .run()
+    };
+    let output = realtime(&out, "0.5");
+    let text = texts(&output);
+    assert_eq!(output.status.code(), Some(2), "{text}");
+    assert!(
+        text.contains("at the low end of the estimated delay") && text.contains("chatters"),
+        "{text}"
+    );
+    let p = report(&out)["preflight"].clone();
+    assert_eq!(p["verdict"], "refused", "{p}");
+    // Where the estimate is, it passes; at its low end it chatters.
+    assert_eq!(p["flags"]["chatter"], false, "{p}");
+    let low = &p["low_end"];
+    let at = low["delay_samples"].as_f64().unwrap();
+    assert!((at - p["expected_delay"]["low_samples"].as_f64().unwrap()).abs() < 1e-12);
+    assert!(at > 0.0 && at < 0.2, "{low}");
+    assert_eq!(low["flags"]["chatter"], true, "{low}");
+    assert!(low["mean_abs_du_v"].as_f64().unwrap() > 1.0, "{low}");
+    let serial = std::fs::read_to_string(out.join("serial.log")).unwrap();
+    assert!(!serial.contains("SVO 1 1"), "nothing moved");
+
+    let out = tmp.path().join("auto");
+    let output = realtime(&out, "auto");
+    let p = report(&out)["preflight"].clone();
+    assert_eq!(p["verdict"], "pass", "{p}\n{}", texts(&output));
+    assert_eq!(p["low_end"]["flags"]["chatter"], false, "{p}");
+    assert!((p["compensated_samples"].as_f64().unwrap() - 0.7587 / 4.0).abs() < 1e-3);
+}

@@ -116,11 +116,7 @@ impl DeadlineClock {
             self.slip += late;
             late
         });
-        Wake {
-            woke,
-            due,
-            slipped,
-        }
+        Wake { woke, due, slipped }
     }
 
     fn sleep_until_offset(&self, offset: Duration) {
@@ -174,7 +170,8 @@ mod tests {
 
     #[test]
     fn deadlines_are_absolute_and_never_early() {
-        let mut clock = DeadlineClock::start_now(Duration::from_millis(2), Duration::from_micros(200));
+        let mut clock =
+            DeadlineClock::start_now(Duration::from_millis(2), Duration::from_micros(200));
         for k in 1..=20 {
             let wake = clock.wait_for(k);
             assert!(wake.woke >= wake.due, "cycle {k} woke before its deadline");

@@ -20,6 +20,14 @@
 //!   realtime mock); in free pace (a lockstep mock,
 //!   whose delay is virtual) the apply delay the mock states in its `*IDN?`, else the
 //!   `--compensate` samples given, else 0.
+//! - **The low end of an estimate**: a delay from the link budget is an upper end — a pty or a
+//!   fast adapter adds next to nothing (the realtime mock's bare pty: 0.1 samples where the
+//!   estimate over USB is 0.76) — so the run is simulated at its low end too, the drive's wire
+//!   time plus [`HOST_LATENCY_MIN_S`], and refused if it fails there. The laws fail on opposite
+//!   sides: ITSMAIBC under-compensated, the delay-aware ESO over-compensated (on (47): AIBC + ESO
+//!   at a real 0.1 samples chatters at 9.1 V per sample compensating 0.38;
+//!   `LawKind::share_of_estimated_delay`). A measured delay (plant file, lockstep mock) is
+//!   simulated as it is.
 //! - **A surgery** is simulated with `surgery::offline` on the mock's default membrane (the PE
 //!   film 1 mm ahead of the start, tearing at 0.12 N), its figures over the whole procedure.
 //!
@@ -45,6 +53,10 @@ use crate::surgery::offline::{OfflineRig, run_offline};
 /// mock (run_spec.rs), the law and the hand-over to the writer a few µs more. A rig's own is
 /// what `identify` measures (a plant file's delay replaces the whole estimate).
 pub const HOST_LATENCY_S: f64 = 0.25e-3;
+
+/// The shortest time from a SYNC to its drive value on the line beyond the link's own (s): the
+/// realtime mock over a bare pty, 0.1 samples at 1 kHz all told — the fastest chain measured.
+pub const HOST_LATENCY_MIN_S: f64 = 0.1e-3;
 
 /// How much of a long `track` the pre-flight simulates (s), at least three periods of the
 /// reference. Not the first minute only: ITSMAIBC's switching gain by (45) as printed only ever
@@ -86,6 +98,9 @@ pub struct ExpectedDelay {
     pub samples: f64,
     /// Where it came from.
     pub source: DelaySource,
+    /// The shortest the delay can be when `samples` is an estimate's upper end (the link
+    /// budget's): the drive's wire time and [`HOST_LATENCY_MIN_S`]; None for a measured delay.
+    pub low_samples: Option<f64>,
 }
 
 /// The delay `spec` expects on a link with `budget`, at the resolved `pace`, against a box
@@ -117,9 +132,12 @@ pub fn expected_delay(
         (None, Pace::Free, _, Compensation::Samples(d)) => (d.samples(), DelaySource::Compensation),
         (None, Pace::Free, _, _) => (0.0, DelaySource::None),
     };
+    let low_samples = (source == DelaySource::LinkBudget)
+        .then(|| ((budget.drive_wire_time_s + HOST_LATENCY_MIN_S) * spec.rate_hz).min(samples));
     ExpectedDelay {
         samples: samples.clamp(0.0, MAX_DELAY_SAMPLES),
         source,
+        low_samples: low_samples.map(|d| d.clamp(0.0, MAX_DELAY_SAMPLES)),
     }
 }
 
@@ -159,6 +177,9 @@ pub struct PreflightReport {
     pub expected_delay: ExpectedDelay,
     /// The delay the law compensates (samples).
     pub compensated_samples: f64,
+    /// The same run simulated at the low end of an estimated delay (None: the delay was
+    /// measured, or the two ends coincide).
+    pub low_end: Option<PreflightLowEnd>,
     /// How long a stretch of the run was simulated (s): a long `track`'s first
     /// [`TRACK_HORIZON_S`] (three reference periods at least), a surgery whole.
     pub simulated_s: f64,
@@ -174,15 +195,33 @@ pub struct PreflightReport {
     pub chatter_limit_v: f64,
 }
 
+/// The prediction at the low end of an estimated delay.
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
+pub struct PreflightLowEnd {
+    /// The delay simulated (samples).
+    pub delay_samples: f64,
+    /// Predicted e_rms (mm).
+    pub e_rms_mm: f64,
+    /// Predicted e_max (mm).
+    pub e_max_mm: f64,
+    /// Predicted share of the window at the drive limit.
+    pub saturated_fraction: f64,
+    /// Predicted mean |u_k − u_{k−1}| (V per sample).
+    pub mean_abs_du_v: f64,
+    /// The flags of this prediction.
+    pub flags: Verdict,
+}
+
 impl PreflightReport {
     /// The refusal's message: the predicted figures and what to do.
     pub fn refusal(&self) -> String {
         format!(
             "pre-flight: the offline simulation of this run ({} on {}, {:.3} samples of delay \
-             from the {}, {} compensated) {}: e_rms {:.2} µm, e_max {:.2} µm, {:.1} % of the \
-             experiment at ±10 V (limit {:.0} %), mean |Δu| {:.3} V per sample (limit {:.3}). \
-             Nothing moved. Try {}--gains auto (designed for the rate and the delay), another \
-             --rate, --link usb (a shorter delay), or a plant file of this stage from `identify` \
+             from the {}, {} compensated) {}. At that delay: e_rms {:.2} µm, e_max {:.2} µm, \
+             {:.1} % of the experiment at ±10 V (limit {:.0} %), mean |Δu| {:.3} V per sample \
+             (limit {:.3}). Nothing moved. Try {}--gains auto (designed for the rate and the \
+             delay), --compensate auto (each law's share of an estimated delay), another --rate, \
+             --link usb (a shorter delay), or a plant file of this stage from `identify` \
              (--plant); --no-preflight runs it anyway",
             self.controller,
             self.plant,
@@ -242,8 +281,137 @@ pub fn predict(
     window_margin_mm: f64,
 ) -> Result<PreflightReport, PreflightError> {
     let profile = plant_in_use(spec);
-    let physical = DelaySamples::new(delay.samples).map_err(crate::sim::SimError::from)?;
-    let (metrics, diverged_at_s, simulated_s) = match &spec.motion {
+    let low = delay
+        .low_samples
+        .filter(|&low| (low - delay.samples).abs() > 1e-9);
+    // The two ends on the two cores: a long track's ten minutes take ≈ 1.3 s each.
+    let (at_expected, at_low) = std::thread::scope(|scope| {
+        let low_end = low.map(|low| {
+            let profile = &profile;
+            scope.spawn(move || {
+                simulate_at(spec, profile, controller, start_mm, low, window_margin_mm)
+            })
+        });
+        let expected = simulate_at(
+            spec,
+            &profile,
+            controller,
+            start_mm,
+            delay.samples,
+            window_margin_mm,
+        );
+        let low_end = low_end.map(|h| h.join().expect("the low-end simulation panicked"));
+        (expected, low_end)
+    });
+    let (metrics, diverged_at_s, simulated_s) = at_expected?;
+    let flags = Verdict::assess(metrics, diverged_at_s.is_some(), 0.0);
+    let (e_rms_mm, e_max_mm, saturated_fraction, mean_abs_du_v) =
+        metrics.map_or((f64::NAN, f64::NAN, 0.0, 0.0), |m| {
+            (
+                m.e_rms_mm,
+                m.e_max_mm,
+                m.saturated_fraction,
+                m.chatter_v_per_sample,
+            )
+        });
+    let mut reasons = Vec::new();
+    if let Some(t) = diverged_at_s {
+        reasons.push(format!(
+            "diverges (|e| beyond {window_margin_mm} mm at t = {t:.3} s)"
+        ));
+    }
+    if flags.saturated {
+        reasons.push(format!(
+            "saturates {:.1} % of the experiment",
+            saturated_fraction * 100.0
+        ));
+    }
+    if flags.chatter {
+        reasons.push(format!("chatters ({mean_abs_du_v:.3} V per sample)"));
+    }
+    let low_end = match (low, at_low) {
+        (Some(delay_samples), Some(result)) => {
+            let (m, diverged, _) = result?;
+            let flags = Verdict::assess(m, diverged.is_some(), 0.0);
+            let (e_rms_mm, e_max_mm, saturated_fraction, mean_abs_du_v) =
+                m.map_or((f64::NAN, f64::NAN, 0.0, 0.0), |m| {
+                    (
+                        m.e_rms_mm,
+                        m.e_max_mm,
+                        m.saturated_fraction,
+                        m.chatter_v_per_sample,
+                    )
+                });
+            let mut low_reasons = Vec::new();
+            if diverged.is_some() {
+                low_reasons.push("diverges".to_owned());
+            }
+            if flags.saturated {
+                low_reasons.push(format!("saturates {:.1} %", saturated_fraction * 100.0));
+            }
+            if flags.chatter {
+                low_reasons.push(format!("chatters ({mean_abs_du_v:.3} V per sample)"));
+            }
+            if !low_reasons.is_empty() {
+                reasons.push(format!(
+                    "at the low end of the estimated delay ({delay_samples:.3} samples: a link \
+                     that adds nothing but its wire time) it {}",
+                    low_reasons.join(" and ")
+                ));
+            }
+            Some(PreflightLowEnd {
+                delay_samples,
+                e_rms_mm,
+                e_max_mm,
+                saturated_fraction,
+                mean_abs_du_v,
+                flags,
+            })
+        }
+        _ => None,
+    };
+    let verdict = match (reasons.is_empty(), spec.no_preflight) {
+        (true, _) => PreflightVerdict::Pass,
+        (false, false) => PreflightVerdict::Refused,
+        (false, true) => PreflightVerdict::Overridden,
+    };
+    Ok(PreflightReport {
+        e_rms_mm,
+        e_max_mm,
+        saturated_fraction,
+        mean_abs_du_v,
+        verdict,
+        reasons,
+        diverged_at_s,
+        plant: match &spec.plant {
+            Some(file) => format!("{} ({})", profile.name, file.label()),
+            None => format!("{} (the mock's reference plant; no --plant)", profile.name),
+        },
+        controller: controller.to_string(),
+        expected_delay: delay,
+        compensated_samples: controller.delay_compensation.samples(),
+        low_end,
+        simulated_s,
+        winding_adaptation: controller.law == crate::control::LawKind::Itsmaibc
+            && controller.adaptation == crate::control::Adaptation::DeadZone,
+        flags,
+        saturation_limit: SATURATED_FLAG_FRACTION,
+        chatter_limit_v: CHATTER_FLAG_V_PER_SAMPLE,
+    })
+}
+
+/// One simulation of the run at `delay_samples` of physical delay: its metrics, when it
+/// diverged, how long a stretch was simulated.
+fn simulate_at(
+    spec: &RunSpec,
+    profile: &PlantProfile,
+    controller: &ControllerConfig,
+    start_mm: f64,
+    delay_samples: f64,
+    window_margin_mm: f64,
+) -> Result<(Option<crate::metrics::RunMetrics>, Option<f64>, f64), PreflightError> {
+    let physical = DelaySamples::new(delay_samples).map_err(crate::sim::SimError::from)?;
+    Ok(match &spec.motion {
         MotionSpec::Track(t) => {
             let horizon_s = track_horizon_s(t.duration_s, t.frequency_hz, spec.rate_hz);
             let reference = t.wave.reference(t.amplitude_mm, t.frequency_hz, start_mm);
@@ -294,58 +462,6 @@ pub fn predict(
             let simulated_s = run.samples.last().map_or(0.0, |s| s.t_s);
             (acc.finish(), diverged, simulated_s)
         }
-    };
-    let flags = Verdict::assess(metrics, diverged_at_s.is_some(), 0.0);
-    let (e_rms_mm, e_max_mm, saturated_fraction, mean_abs_du_v) =
-        metrics.map_or((f64::NAN, f64::NAN, 0.0, 0.0), |m| {
-            (
-                m.e_rms_mm,
-                m.e_max_mm,
-                m.saturated_fraction,
-                m.chatter_v_per_sample,
-            )
-        });
-    let mut reasons = Vec::new();
-    if let Some(t) = diverged_at_s {
-        reasons.push(format!(
-            "diverges (|e| beyond {window_margin_mm} mm at t = {t:.3} s)"
-        ));
-    }
-    if flags.saturated {
-        reasons.push(format!(
-            "saturates {:.1} % of the experiment",
-            saturated_fraction * 100.0
-        ));
-    }
-    if flags.chatter {
-        reasons.push(format!("chatters ({mean_abs_du_v:.3} V per sample)"));
-    }
-    let verdict = match (reasons.is_empty(), spec.no_preflight) {
-        (true, _) => PreflightVerdict::Pass,
-        (false, false) => PreflightVerdict::Refused,
-        (false, true) => PreflightVerdict::Overridden,
-    };
-    Ok(PreflightReport {
-        e_rms_mm,
-        e_max_mm,
-        saturated_fraction,
-        mean_abs_du_v,
-        verdict,
-        reasons,
-        diverged_at_s,
-        plant: match &spec.plant {
-            Some(file) => format!("{} ({})", profile.name, file.label()),
-            None => format!("{} (the mock's reference plant; no --plant)", profile.name),
-        },
-        controller: controller.to_string(),
-        expected_delay: delay,
-        compensated_samples: controller.delay_compensation.samples(),
-        simulated_s,
-        winding_adaptation: controller.law == crate::control::LawKind::Itsmaibc
-            && controller.adaptation == crate::control::Adaptation::DeadZone,
-        flags,
-        saturation_limit: SATURATED_FLAG_FRACTION,
-        chatter_limit_v: CHATTER_FLAG_V_PER_SAMPLE,
     })
 }
 
