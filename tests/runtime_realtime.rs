@@ -7,6 +7,14 @@ mod runtime_support;
 
 use runtime_support::{BridgeArgs, Folder, MockProcess, assert_settled, texts};
 
+/// The two wall-clock runs of this file one at a time under plain `cargo test` too, whose
+/// threads would run them side by side (nextest runs them in its `wall-clock` group).
+static WALL_CLOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn wall_clock() -> std::sync::MutexGuard<'static, ()> {
+    WALL_CLOCK.lock().unwrap_or_else(|p| p.into_inner())
+}
+
 /// A column of trace.csv by name (the stamps TraceColumns does not read).
 fn trace_column(folder: &std::path::Path, name: &str) -> Vec<Option<u64>> {
     let text = std::fs::read_to_string(folder.join("trace.csv")).unwrap();
@@ -25,6 +33,7 @@ fn a_stalled_cycle_slips_the_deadlines_instead_of_racing_to_catch_up() {
     // sweeping 30 ms of the wave in 5 ms); slipped, cycle N is due when it woke and N + j a
     // j periods later. Only lower bounds of time are asserted: a slow machine cannot break them.
     const N: usize = 1500;
+    let _alone = wall_clock();
     let mock = MockProcess::start(&["--mode", "realtime", "--rt-priority", "70"]);
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("run");
@@ -67,6 +76,7 @@ fn a_stalled_cycle_slips_the_deadlines_instead_of_racing_to_catch_up() {
 
 #[test]
 fn a_realtime_run_reports_jitter_latency_and_the_naive_baseline() {
+    let _alone = wall_clock();
     let mock = MockProcess::start(&["--mode", "realtime", "--rt-priority", "70"]);
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("run");
