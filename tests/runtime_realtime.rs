@@ -43,7 +43,6 @@ fn a_stalled_cycle_slips_the_deadlines_instead_of_racing_to_catch_up() {
         .opt("--wave", "sine")
         .opt("--freq", 1)
         .opt("--amp", 1)
-        .opt("--max-consecutive-misses", 1000)
         .out(&out)
         .run_with_env(&[("PUM_BRIDGE_INJECT", &format!("stall:{N}"))]);
     assert!(
@@ -90,9 +89,9 @@ fn a_realtime_run_reports_jitter_latency_and_the_naive_baseline() {
         .opt("--freq", 1)
         .opt("--amp", 1)
         .opt("--naive-baseline-s", 0.5)
-        // A loaded test machine misses the 0.6 ms sample deadline now and then; this test is
-        // about the figures, not about that (runtime_safety.rs tests the hold-once rule).
-        .opt("--max-consecutive-misses", 1000)
+        // The realtime rule on missed samples (5 in a row) as a user gets it: with 1000 a CI
+        // run drove 90 ms on held samples into the limit switch when the suite's load delayed
+        // the encoder's frames (the test now runs alone, see .config/nextest.toml).
         .out(&out)
         .run();
     // Completed: exit 0, or 3 when the verdict flags the control (on a loaded machine more than
