@@ -6,7 +6,8 @@
 //! The targets (issue 12): b/m and T/m of the profile's true linear part (nominal × mismatch,
 //! per true mass) within 10 %, the breakaway voltages within 15 %, fit ≥ 90 % on validation.
 
-use pum_bridge::identify::offline::run_offline;
+use pum_bridge::identify::gaps::with_real_time;
+use pum_bridge::identify::offline::{run_offline, run_offline_slipping};
 use pum_bridge::identify::{IdentifyError, IdentifyPlan, Phase, Recording, identify};
 use pum_bridge::plant::PlantFile;
 use pum_device_mock::plant::PlantProfile;
@@ -179,6 +180,7 @@ fn a_recording_without_its_segments_is_refused() {
         phase: recording.phase[..cut].to_vec(),
         u_v: recording.u_v[..cut].to_vec(),
         y_mm: recording.y_mm[..cut].to_vec(),
+        filled: recording.filled[..cut].to_vec(),
     };
     assert_eq!(
         identify(&short, START_MM).unwrap_err(),
@@ -220,4 +222,70 @@ fn a_recording_without_its_segments_is_refused() {
             ..
         })
     ));
+}
+
+/// A host that holds the loop: five slips of 30 ms in the estimation segment, one in the
+/// validation segment (the live cycle slips its deadlines, the box keeps the last drive). Read
+/// by cycle, the recording puts 31 ms of motion into one sample; with the gaps filled from the
+/// sample instants and left out of the regression the targets hold.
+#[test]
+fn a_host_that_slips_the_loop_is_identified_on_real_time() {
+    let profile = PlantProfile::m663();
+    let plan = IdentifyPlan::new(1000.0);
+    let plain = run_offline(&profile, &plan, 1.0, START_MM).unwrap();
+    let estimation = plain
+        .runs(Phase::Estimation)
+        .into_iter()
+        .max_by_key(|r| r.len())
+        .unwrap();
+    let validation = plain
+        .runs(Phase::Validation)
+        .into_iter()
+        .max_by_key(|r| r.len())
+        .unwrap();
+    let step = estimation.len() as u64 / 6;
+    let mut slips: Vec<(u64, f64)> = (1..=5)
+        .map(|i| (estimation.start as u64 + i * step, 0.030))
+        .collect();
+    slips.push((validation.start as u64 + validation.len() as u64 / 2, 0.030));
+    let (by_cycle, instants) =
+        run_offline_slipping(&profile, &plan, 1.0, START_MM, &slips).unwrap();
+    let filled = with_real_time(&by_cycle, &instants);
+    assert_eq!(
+        filled.len(),
+        by_cycle.len() + 6 * 30,
+        "30 samples filled per slip"
+    );
+    assert_eq!(filled.filled.iter().filter(|f| **f).count(), 6 * 30);
+
+    let (b, _k, t) = truth(&profile);
+    // (relative error of b/m, of T/m, validation fit %), printed.
+    let errors = |label: &str, id: &pum_bridge::identify::Identification| {
+        let n = &id.plant.nominal;
+        let (eb, et) = (relative(n.damping, b), relative(n.force_constant, t));
+        let val = id.validation_fit_percent();
+        println!(
+            "{label}: b/m {:.1} ({:.1} %), T/m {:.0} ({:.1} %), validation {val:.1} %",
+            n.damping,
+            eb * 100.0,
+            n.force_constant,
+            et * 100.0
+        );
+        (eb, et, val)
+    };
+    let (eb, et, val) = errors("gaps filled", &identify(&filled, START_MM).unwrap());
+    assert!(eb < 0.10 && et < 0.10, "b/m {eb}, T/m {et}");
+    assert!(val >= 90.0, "validation {val}");
+
+    // The same recording read by cycle, as before: what the filling is for.
+    match identify(&by_cycle, START_MM) {
+        Ok(naive) => {
+            let (nb, nt, nval) = errors("by cycle", &naive);
+            assert!(
+                nb.max(nt) > eb.max(et) && nval < val,
+                "reading by cycle was no worse: the test would not see the gaps"
+            );
+        }
+        Err(e) => println!("by cycle: refused ({e})"),
+    }
 }

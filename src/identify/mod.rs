@@ -18,6 +18,7 @@ pub mod compare;
 pub mod error;
 pub mod filtered;
 pub mod friction_fit;
+pub mod gaps;
 pub mod heat;
 pub mod hysteresis;
 pub mod linear_fit;
@@ -83,7 +84,7 @@ impl Identification {
 /// Identifies the stage from `recording`, made around `centre_mm` (where the run started).
 pub fn identify(recording: &Recording, centre_mm: f64) -> Result<Identification, IdentifyError> {
     let n = recording.len();
-    if recording.u_v.len() != n || recording.y_mm.len() != n {
+    if recording.u_v.len() != n || recording.y_mm.len() != n || recording.filled.len() != n {
         return Err(IdentifyError::Ragged {
             u: recording.u_v.len(),
             y: recording.y_mm.len(),
@@ -103,7 +104,14 @@ pub fn identify(recording: &Recording, centre_mm: f64) -> Result<Identification,
     let estimation = segment(Phase::Estimation)?;
     let validation = segment(Phase::Validation)?;
     let filtered = filtered::Filtered::new(&recording.y_mm, ts);
-    let rows: Vec<usize> = estimation.clone().collect();
+    // A row's smoothed derivatives reach one kernel half-width, its delayed drive up to the
+    // longest delay searched (and one sample of its interpolation) back: none of them may
+    // touch a filled gap.
+    let reach = (filtered::kernel_half_width_s(ts) / ts).ceil() as usize
+        + linear_fit::MAX_DELAY_SAMPLES.ceil() as usize
+        + 1;
+    let near_gap = gaps::near_filled(recording, reach);
+    let rows: Vec<usize> = estimation.clone().filter(|&k| !near_gap[k]).collect();
     let linear = linear_fit::fit(&recording.u_v, &recording.y_mm, &filtered, &rows, centre_mm)?;
     if !(linear.damping_per_s > 0.0
         && linear.force_constant > 0.0
@@ -197,6 +205,8 @@ pub struct Recording {
     pub u_v: Vec<f64>,
     /// y_k (mm).
     pub y_mm: Vec<f64>,
+    /// Sample k was not taken: a gap in real time filled in ([`gaps`]); left out of the fit.
+    pub filled: Vec<bool>,
 }
 
 impl Recording {
@@ -207,6 +217,7 @@ impl Recording {
             phase: Vec::with_capacity(cycles),
             u_v: Vec::with_capacity(cycles),
             y_mm: Vec::with_capacity(cycles),
+            filled: Vec::with_capacity(cycles),
         }
     }
 
@@ -215,6 +226,13 @@ impl Recording {
         self.phase.push(phase);
         self.u_v.push(u_v);
         self.y_mm.push(y_mm);
+        self.filled.push(false);
+    }
+
+    /// Appends a sample the cycle did not take ([`gaps::with_real_time`]).
+    pub fn push_filled(&mut self, phase: Phase, u_v: f64, y_mm: f64) {
+        self.push(phase, u_v, y_mm);
+        *self.filled.last_mut().expect("just pushed") = true;
     }
 
     /// Cycles recorded.

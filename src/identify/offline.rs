@@ -19,6 +19,20 @@ pub fn run_offline(
     delay_samples: f64,
     start_mm: f64,
 ) -> Result<Recording, IdentifyError> {
+    run_offline_slipping(profile, plan, delay_samples, start_mm, &[]).map(|(r, _)| r)
+}
+
+/// [`run_offline`] on a host that holds the cycle: before sampling cycle k of each `(k, s)` of
+/// `slips` the loop is s seconds late and slips its deadlines by that (as the live cycle does,
+/// runtime/deadline.rs), the stage driven meanwhile by the last drive. Also gives the real
+/// instant of every sample (s), as the trace's SYNC stamps give them.
+pub fn run_offline_slipping(
+    profile: &PlantProfile,
+    plan: &IdentifyPlan,
+    delay_samples: f64,
+    start_mm: f64,
+    slips: &[(u64, f64)],
+) -> Result<(Recording, Vec<f64>), IdentifyError> {
     if !(delay_samples.is_finite() && (0.0..=8.0).contains(&delay_samples)) {
         return Err(IdentifyError::BadPlan {
             name: "delay_samples",
@@ -32,8 +46,15 @@ pub fn run_offline(
     let ts = plan.sample_period_s;
     let max = plan.max_cycles();
     let mut recording = Recording::with_capacity(ts, max as usize);
+    let mut instants = Vec::with_capacity(max as usize);
+    let mut late_s = 0.0;
     for k in 0..max {
-        let t = k as f64 * ts;
+        late_s += slips
+            .iter()
+            .filter(|(at, _)| *at == k)
+            .map(|(_, s)| s)
+            .sum::<f64>();
+        let t = k as f64 * ts + late_s;
         stage.advance_to(t);
         let y = counts_to_mm(stage.plant().encoder_counts() + zero_counts);
         let d = drive.drive(y);
@@ -48,6 +69,7 @@ pub fn run_offline(
                 value: delay_samples,
             })?;
         recording.push(d.phase, u, y);
+        instants.push(t);
     }
-    Ok(recording)
+    Ok((recording, instants))
 }

@@ -7,13 +7,13 @@
 use std::path::PathBuf;
 
 use super::{JobError, JobOutcome, Output, run_to_folder};
-use crate::identify::{Identification, IdentifyError, Phase, Recording, identify};
+use crate::identify::{Identification, IdentifyError, Phase, Recording, gaps, identify};
 use crate::record::{SampleStatus, TraceColumns};
 use crate::report::identify_plots::write_identify_plots;
 use crate::report::identify_report::{
     IdentifyFailureJson, IdentifyJson, IdentifyRunJson, identify_section,
 };
-use crate::runtime::{MotionKind, RunResult, RunSpec};
+use crate::runtime::{MotionKind, Pace, RunResult, RunSpec};
 
 /// The plant file's name in the run folder.
 pub const PLANT_FILE: &str = "plant.toml";
@@ -60,7 +60,9 @@ impl IdentifyOutcome {
 /// encoder position. A sample that did not come in time was held by the cycle (the trace shows
 /// the last value and `held`): for the fit it is interpolated between its neighbours, since a
 /// held value reads as a stop of the slider for one sample and a double step the next.
-pub fn recording_from_trace(trace: &TraceColumns, rate_hz: f64) -> Recording {
+/// On the wall clock (`real_time`), a cycle that slipped its deadlines left a gap in real time:
+/// it is filled from the SYNC stamps ([`crate::identify::gaps`]).
+pub fn recording_from_trace(trace: &TraceColumns, rate_hz: f64, real_time: bool) -> Recording {
     let mut recording = Recording::with_capacity(1.0 / rate_hz, trace.len());
     let fresh = |k: usize| trace.encoder_status[k] == SampleStatus::Ok;
     for k in 0..trace.len() {
@@ -80,7 +82,17 @@ pub fn recording_from_trace(trace: &TraceColumns, rate_hz: f64) -> Recording {
         }
         recording.push(phase, trace.u_volts[k], y);
     }
-    recording
+    let instants_s: Option<Vec<f64>> = trace
+        .sync_unix_us
+        .iter()
+        .map(|t| t.map(|us| us as f64 * 1e-6))
+        .collect();
+    match instants_s {
+        Some(instants) if real_time && instants.len() == recording.len() => {
+            gaps::with_real_time(&recording, &instants)
+        }
+        _ => recording,
+    }
 }
 
 fn run_json(r: &RunResult) -> IdentifyRunJson {
@@ -118,7 +130,7 @@ pub fn identify_to_folder(
         }
         (Ok(_), None) => Err(IdentifyFailure::NoTrace),
         (Ok(r), Some(trace)) => {
-            let recording = recording_from_trace(trace, spec.rate_hz);
+            let recording = recording_from_trace(trace, spec.rate_hz, r.pace == Pace::Realtime);
             identify(&recording, r.start_position_mm)
                 .map(|id| (Box::new(id), recording, run_json(r)))
                 .map_err(IdentifyFailure::from)
@@ -242,7 +254,7 @@ mod tests {
             ],
             ..TraceColumns::default()
         };
-        let r = recording_from_trace(&trace, 1000.0);
+        let r = recording_from_trace(&trace, 1000.0, true);
         assert_eq!(r.sample_period_s, 1e-3);
         assert!((r.y_mm[2] - 1.2).abs() < 1e-12, "{:?}", r.y_mm);
         assert_eq!(r.y_mm[3], 1.3);
