@@ -20,6 +20,10 @@ Every run on a fresh mock. Needs the binaries built (`cargo build --workspace --
 `--release` and `--target-dir`); not part of CI (several minutes, wall-clock runs).
 
     scripts/commissioning-figures.py [--bin target/debug] [--out DIR] [--quick]
+        [--profiles m663,...] [--modes lockstep,realtime] [--skip-800] [--repeat N] [--usb-frame]
+
+`--repeat N` runs every realtime track N times on fresh mocks and reports the medians (with
+each run's e_rms beside them): one realtime run says as much about the host as about the loop.
 
 Writes DIR/figures.json and prints the tables (markdown).
 """
@@ -135,6 +139,32 @@ def run_track(a, mock_args, link_args, out, extra):
     }
 
 
+def median(xs):
+    xs = sorted(x for x in xs if x is not None)
+    if not xs:
+        return None
+    n = len(xs)
+    return xs[n // 2] if n % 2 else 0.5 * (xs[n // 2 - 1] + xs[n // 2])
+
+
+def run_track_repeated(a, mock_args, link_args, out, extra, times):
+    """`times` runs on fresh mocks; the medians of the figures, every run kept under "runs"."""
+    if times > 1:
+        out.mkdir(parents=True, exist_ok=True)
+    runs = [run_track(a, mock_args, link_args, out / f"try{i}" if times > 1 else out, extra) for i in range(times)]
+    if times == 1:
+        return runs[0]
+    keys = ["e_rms_um", "saturated_percent", "mean_abs_du_v", "preflight_e_rms_um",
+            "preflight_saturated_percent", "preflight_mean_abs_du_v", "compensation", "effective_delay_samples"]
+    r = {k: median([x.get(k) for x in runs]) for k in keys}
+    r["exit"] = max(x["exit"] for x in runs)
+    r["exits"] = [x["exit"] for x in runs]
+    r["preflight_verdict"] = runs[0].get("preflight_verdict")
+    r["e_rms_um_runs"] = [x.get("e_rms_um") for x in runs]
+    r["runs"] = runs
+    return r
+
+
 def fmt(x, spec=".2f"):
     return "-" if x is None else format(x, spec)
 
@@ -147,6 +177,10 @@ def main():
     ap.add_argument("--profiles", default=",".join(PROFILES))
     ap.add_argument("--modes", default="lockstep,realtime")
     ap.add_argument("--skip-800", action="store_true", help="leave out the 800 Hz case")
+    ap.add_argument("--repeat", type=int, default=1,
+                    help="run each realtime track N times and report the median (lockstep is deterministic: once)")
+    ap.add_argument("--usb-frame", action="store_true",
+                    help="realtime mock with --link usb:frame (the 1 ms USB frame) instead of the bare pty")
     a = ap.parse_args()
     a.bridge_exe = pathlib.Path(a.bin) / "pum-bridge"
     a.mock_exe = pathlib.Path(a.bin) / "pum-mock"
@@ -164,7 +198,8 @@ def main():
     for profile in profiles:
         t = truth(profile)
         for mode in modes:
-            mock_args = ["--profile", profile] + (["--apply-delay", "1"] if mode == "lockstep" else ["--mode", "realtime"])
+            mock_args = ["--profile", profile] + (["--apply-delay", "1"] if mode == "lockstep" else ["--mode", "realtime"] + (["--link", "usb:frame"] if a.usb_frame else []))
+            times = a.repeat if mode == "realtime" else 1
             link_args = ["--link", "usb"] + (["--max-consecutive-misses", "5"] if mode == "realtime" else [])
             base = out / f"{profile}-{mode}"
             base.mkdir(exist_ok=True)
@@ -188,7 +223,7 @@ def main():
                         ("(47) auto", ["--gains", "auto"]),
                     ]:
                         name = f"track-{freq}hz-{label.replace(' ', '-').replace('(', '').replace(')', '').replace('+', '-')}"
-                        r = run_track(a, mock_args, link_args + ["--freq", freq, "--duration", "5"], base / name, extra)
+                        r = run_track_repeated(a, mock_args, link_args + ["--freq", freq, "--duration", "5"], base / name, extra, times)
                         r.update({"freq": freq, "laws": label})
                         entry["tracks"].append(r)
                         tracks.append((profile, mode, r))
@@ -197,21 +232,22 @@ def main():
             figures["profiles"].append(entry)
 
     print("\n## track ITSMAIBC, sine 2 mm: e_rms µm / saturated % / mean |du| V; pre-flight e_rms µm (verdict)\n")
-    print("| profile | mode | Hz | laws | exit | e_rms | sat % | du V | pre-flight e_rms | pred/meas |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
+    print("| profile | mode | Hz | laws | exit | e_rms | sat % | du V | pre-flight e_rms | pred/meas | e_rms of each run |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     for profile, mode, r in tracks:
         ratio = None
         if r.get("e_rms_um") and r.get("preflight_e_rms_um"):
             ratio = r["preflight_e_rms_um"] / r["e_rms_um"]
         print(
             f"| {profile} | {mode} | {r['freq']} | {r['laws']} | {r['exit']} | {fmt(r.get('e_rms_um'))} | {fmt(r.get('saturated_percent'), '.1f')} "
-            f"| {fmt(r.get('mean_abs_du_v'), '.3f')} | {fmt(r.get('preflight_e_rms_um'))} ({r.get('preflight_verdict')}) | {fmt(ratio)} |"
+            f"| {fmt(r.get('mean_abs_du_v'), '.3f')} | {fmt(r.get('preflight_e_rms_um'))} ({r.get('preflight_verdict')}) | {fmt(ratio)} "
+            f"| {' '.join(fmt(x) for x in r.get('e_rms_um_runs', [])) or '-'} |"
         )
 
     if not (a.quick or a.skip_800):
         print("\n## 800 Hz, one sample of delay: ITSMAIBC, sine 1 Hz 2 mm\n")
-        print("| setup | gains | exit | e_rms µm | sat % | du V | pre-flight (e_rms, sat %, du) | verdict |")
-        print("|---|---|---|---|---|---|---|---|")
+        print("| setup | gains | exit | e_rms µm | sat % | du V | pre-flight (e_rms, sat %, du) | verdict | e_rms of each run |")
+        print("|---|---|---|---|---|---|---|---|---|")
         cases = [
             ("lockstep", ["--rate", "800", "--apply-delay", "1"], ["--link", "usb", "--rate", "800", "--compensate", "1", "--pace", "free"]),
             ("realtime rs232:115200", ["--mode", "realtime", "--link", "rs232:115200"], ["--link", "rs232:115200", "--rate", "800", "--max-consecutive-misses", "5"]),
@@ -229,12 +265,14 @@ def main():
                 if label == "plant+auto" and "--compensate" in largs:
                     i = largs.index("--compensate")
                     del largs[i:i + 2]
-                r = run_track(a, mock_args, largs + ["--freq", "1", "--duration", "5"], base / f"track-{label.replace('+', '-')}", extra)
+                times = a.repeat if setup.startswith("realtime") else 1
+                r = run_track_repeated(a, mock_args, largs + ["--freq", "1", "--duration", "5"], base / f"track-{label.replace('+', '-')}", extra, times)
                 r.update({"setup": setup, "gains": label, "identify": {k: idj.get(k) for k in ("model", "fit_percent", "validation_fit_percent", "friction")}})
                 figures["rs232_800hz"].append(r)
                 print(
                     f"| {setup} | {label} | {r['exit']} | {fmt(r.get('e_rms_um'))} | {fmt(r.get('saturated_percent'), '.1f')} | {fmt(r.get('mean_abs_du_v'), '.3f')} "
-                    f"| {fmt(r.get('preflight_e_rms_um'))}, {fmt(r.get('preflight_saturated_percent'), '.1f')}, {fmt(r.get('preflight_mean_abs_du_v'), '.3f')} | {r.get('preflight_verdict')} |",
+                    f"| {fmt(r.get('preflight_e_rms_um'))}, {fmt(r.get('preflight_saturated_percent'), '.1f')}, {fmt(r.get('preflight_mean_abs_du_v'), '.3f')} | {r.get('preflight_verdict')} "
+                    f"| {' '.join(fmt(x) for x in r.get('e_rms_um_runs', [])) or '-'} |",
                     flush=True,
                 )
             if idj.get("exit") == 0:

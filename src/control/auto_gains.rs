@@ -38,12 +38,16 @@
 //! The cap at 1: the paper's gains are the most this design asks for (above ≈ 1.3 kHz).
 
 use super::{
-    AibcEsoGains, DelaySamples, ItsmaibcGains, NominalPlant, PidEsoGains, PidsmcEsoGains,
+    AibcEsoGains, DelaySamples, ItsmaibcGains, LawKind, NominalPlant, PidEsoGains, PidsmcEsoGains,
     SamplePeriod, eso,
 };
 
-/// Share of the chatter onset the design uses.
-pub const MARGIN: f64 = 0.75;
+/// Share of the chatter onset ITSMAIBC's design uses (see the module doc: it is held by
+/// compensating the upper end of the delay, and 0.94 rings a 10 Hz triangle at 500 Hz).
+pub const ITSMAIBC_MARGIN: f64 = 0.90;
+/// Share of the chatter onset the three ESO laws' design uses (their forward-Euler observer
+/// leaves no room above it: PID + ESO at 0.94 chatters at 500 Hz).
+pub const ESO_MARGIN: f64 = 0.75;
 /// The onset's fixed part, in units of Table 1's bandwidth.
 const ONSET_FIXED: f64 = 0.34;
 /// Its part per millisecond of sample period.
@@ -70,14 +74,21 @@ impl DesignPoint {
         delay: DelaySamples::ZERO,
     };
 
-    /// The bandwidth factor s of the rule (see the module doc).
-    pub fn bandwidth_scale(&self) -> f64 {
+    /// The bandwidth factor s of the rule for `law` (see the module doc).
+    pub fn bandwidth_scale(&self, law: LawKind) -> f64 {
+        let margin = match law {
+            LawKind::Itsmaibc => ITSMAIBC_MARGIN,
+            LawKind::PidEso | LawKind::AibcEso | LawKind::PidsmcEso => ESO_MARGIN,
+        };
+        (margin * self.chatter_onset()).min(1.0)
+    }
+
+    /// Where ITSMAIBC starts to chatter, in units of Table 1's bandwidth (the fit of the doc).
+    fn chatter_onset(&self) -> f64 {
         let ts_ms = self.sample_period.seconds() * 1e3;
-        let onset = 1.0
-            / (ONSET_FIXED
-                + ONSET_PER_MS * ts_ms
-                + ONSET_PER_ROOT_SAMPLE * self.delay.samples().sqrt());
-        (MARGIN * onset).min(1.0)
+        1.0 / (ONSET_FIXED
+            + ONSET_PER_MS * ts_ms
+            + ONSET_PER_ROOT_SAMPLE * self.delay.samples().sqrt())
     }
 
     /// 4940/T: how much more drive per error a PID-type law needs on this plant than on (47).
@@ -87,7 +98,7 @@ impl DesignPoint {
 
     /// ITSMAIBC's gains.
     pub fn itsmaibc(&self) -> ItsmaibcGains {
-        let s = self.bandwidth_scale();
+        let s = self.bandwidth_scale(LawKind::Itsmaibc);
         let g = ItsmaibcGains::TABLE1;
         ItsmaibcGains {
             k2: g.k2 * s,
@@ -101,7 +112,7 @@ impl DesignPoint {
 
     /// PID + ESO's gains.
     pub fn pid_eso(&self) -> PidEsoGains {
-        let (s, v) = (self.bandwidth_scale(), self.volts_scale());
+        let (s, v) = (self.bandwidth_scale(LawKind::PidEso), self.volts_scale());
         let g = PidEsoGains::TABLE1;
         PidEsoGains {
             kp: g.kp * s * s * v,
@@ -112,7 +123,7 @@ impl DesignPoint {
 
     /// AIBC + ESO's gains.
     pub fn aibc_eso(&self) -> AibcEsoGains {
-        let s = self.bandwidth_scale();
+        let s = self.bandwidth_scale(LawKind::AibcEso);
         let g = AibcEsoGains::STABLE;
         AibcEsoGains {
             k1: g.k1 * s,
@@ -125,7 +136,7 @@ impl DesignPoint {
 
     /// PIDSMC + ESO's gains.
     pub fn pidsmc_eso(&self) -> PidsmcEsoGains {
-        let (s, v) = (self.bandwidth_scale(), self.volts_scale());
+        let (s, v) = (self.bandwidth_scale(LawKind::PidsmcEso), self.volts_scale());
         let g = PidsmcEsoGains::STABLE;
         PidsmcEsoGains {
             mc: g.mc * s,
@@ -137,7 +148,7 @@ impl DesignPoint {
 
     /// The benchmarks' observer bandwidth (Hz).
     pub fn eso_bandwidth_hz(&self) -> f64 {
-        eso::PAPER_BANDWIDTH_HZ * self.bandwidth_scale()
+        eso::PAPER_BANDWIDTH_HZ * self.bandwidth_scale(LawKind::PidEso)
     }
 }
 
@@ -155,9 +166,12 @@ mod tests {
 
     #[test]
     fn the_bandwidth_falls_with_the_period_and_the_delay_and_never_exceeds_table_1() {
-        let s = |r, d| at(r, d).bandwidth_scale();
+        let s = |r, d| at(r, d).bandwidth_scale(LawKind::AibcEso);
         assert!((s(1000.0, 0.0) - 0.75 / 0.94).abs() < 1e-12);
         assert!((s(800.0, 1.0) - 0.75 / (0.34 + 0.75 + 0.24)).abs() < 1e-12);
+        let itsmaibc = |r, d| at(r, d).bandwidth_scale(LawKind::Itsmaibc);
+        assert!((itsmaibc(1000.0, 0.0) - 0.90 / 0.94).abs() < 1e-12);
+        assert!((itsmaibc(800.0, 1.0) - 0.90 / (0.34 + 0.75 + 0.24)).abs() < 1e-12);
         assert!(s(500.0, 2.0) < s(500.0, 0.0) && s(500.0, 0.0) < s(800.0, 0.0));
         assert_eq!(s(5000.0, 0.0), 1.0);
         let g = at(800.0, 1.0).itsmaibc();

@@ -333,6 +333,12 @@ impl LawKind {
         }
     }
 
+    /// Whether the law holds when it compensates more delay than there is (ITSMAIBC's one-step
+    /// predictor: see [`LawKind::share_of_estimated_delay`]); the delay-aware ESO does not.
+    pub fn tolerates_over_compensation(self) -> bool {
+        self.share_of_estimated_delay() == 1.0
+    }
+
     /// The paper's label: `ITSMAIBC`, `PID + ESO`, `AIBC + ESO`, `PIDSMC + ESO`.
     pub fn paper_label(self) -> &'static str {
         match self {
@@ -429,7 +435,7 @@ impl fmt::Display for ControllerConfig {
             write!(
                 f,
                 ": the stable set at {:.3} of its bandwidth for {} Hz and {} samples of delay",
-                self.design_point().bandwidth_scale(),
+                self.design_point().bandwidth_scale(self.law),
                 self.sample_period.rate_hz(),
                 self.delay_compensation.samples()
             )?;

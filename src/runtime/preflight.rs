@@ -103,6 +103,12 @@ pub struct ExpectedDelay {
     pub low_samples: Option<f64>,
 }
 
+/// The link budget's upper end of the delay in samples at `rate_hz`: the link's expected delay
+/// plus [`HOST_LATENCY_S`].
+pub fn link_budget_samples(budget: &LinkBudget, rate_hz: f64) -> f64 {
+    (budget.expected_delay_s + HOST_LATENCY_S) * rate_hz
+}
+
 /// The delay `spec` expects on a link with `budget`, at the resolved `pace`, against a box
 /// whose `*IDN?` said `mock_clock` (see the module doc).
 pub fn expected_delay(
@@ -118,7 +124,7 @@ pub fn expected_delay(
     let (samples, source) = match (measured, pace, mock_clock, spec.compensate) {
         (Some(d), _, _, _) => (d, DelaySource::PlantFile),
         (None, Pace::Realtime, _, _) => (
-            (budget.expected_delay_s + HOST_LATENCY_S) * spec.rate_hz,
+            link_budget_samples(budget, spec.rate_hz),
             DelaySource::LinkBudget,
         ),
         (

@@ -26,8 +26,8 @@ use super::{MotionSpec, Pace, RunSpec, RuntimeError, interrupt};
 use crate::can::heartbeat::{NODES, node_index};
 use crate::can::{Gathered, SampleWait, SensorEvent, SensorInput, SensorRxConfig, SensorRxStats};
 use crate::control::{
-    ClosedLoop, ClosedLoopError, ControllerConfig, DelaySamples, MAX_DELAY_SAMPLES, SamplePeriod,
-    eso,
+    ClosedLoop, ClosedLoopError, ControllerConfig, DelaySamples, LawKind, MAX_DELAY_SAMPLES,
+    SamplePeriod, eso,
 };
 use crate::gcs::link_budget::DEFAULT_ERROR_POLL;
 use crate::gcs::{BoxInfo, C867, DriverConfig, LinkBudget, RunLinkConfig, Verdict};
@@ -408,6 +408,19 @@ fn first_samples(input: &mut SensorInput) -> Result<(f64, f64), RuntimeError> {
     .into())
 }
 
+/// The link budget's upper end `budget_samples` when `law` compensates it instead of the plant
+/// file's `measured` delay: in realtime, for a law that tolerates over-compensation, when the
+/// budget is the longer; None: the measured delay.
+fn upper_end_over_measured(
+    measured: f64,
+    budget_samples: f64,
+    pace: Pace,
+    law: LawKind,
+) -> Option<f64> {
+    (pace == Pace::Realtime && law.tolerates_over_compensation() && budget_samples > measured)
+        .then_some(budget_samples)
+}
+
 /// The delay the law compensates, and why.
 fn compensation(
     spec: &RunSpec,
@@ -421,13 +434,36 @@ fn compensation(
         (Compensation::Samples(d), _) => {
             (d.samples(), format!("{} samples, as given", d.samples()))
         }
-        (Compensation::Auto, _) if expected.source == DelaySource::PlantFile => (
-            expected.samples,
-            format!(
-                "auto: the delay the plant file measured, {:.3} samples at {} Hz",
+        // A measured delay is what the host did while identify ran; a host slower on the day
+        // under-compensates it. A law that tolerates over-compensation (ITSMAIBC's predictor:
+        // m663 at auto gains, 1 kHz, one sample compensated, 2.03 µm with a real 0.5 and 2.09 µm
+        // with the real 1; heavy-tool with a real 1.5 saturates 51 % at 18 V per sample)
+        // compensates the link budget's upper end in realtime when that is the longer.
+        (Compensation::Auto, pace) if expected.source == DelaySource::PlantFile => {
+            let budget_samples =
+                super::preflight::link_budget_samples(budget, spec.rate_hz).min(MAX_DELAY_SAMPLES);
+            let measured = format!(
+                "the delay the plant file measured, {:.3} samples at {} Hz",
                 expected.samples, spec.rate_hz
-            ),
-        ),
+            );
+            if let Some(upper) =
+                upper_end_over_measured(expected.samples, budget_samples, pace, spec.law)
+            {
+                (
+                    upper,
+                    format!(
+                        "auto: the link budget's upper end, {budget_samples:.3} samples ({} and \
+                         the host's {:.3} ms), longer than {measured}: {} tolerates \
+                         over-compensation, not a host slower than when identify ran",
+                        budget.link,
+                        super::preflight::HOST_LATENCY_S * 1e3,
+                        spec.law.name()
+                    ),
+                )
+            } else {
+                (expected.samples, format!("auto: {measured}"))
+            }
+        }
         // The delay the pre-flight expects: the link's and the host's (SYNC → samples → the
         // law → the writer). Compensating only the link's left a quarter sample that the
         // pre-flight's simulation — rightly — saw chatter at 1.8 V per sample with ITSMAIBC.
@@ -834,4 +870,29 @@ pub fn prepare_motion(
 /// The period of `rate_hz` as a `Duration`, to the nanosecond.
 pub fn period_duration(rate_hz: f64) -> Duration {
     Duration::from_nanos((1e9 / rate_hz).round() as u64)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn itsmaibc_compensates_the_budget_over_a_shorter_measured_delay_in_realtime_only() {
+        let it = LawKind::Itsmaibc;
+        assert_eq!(
+            upper_end_over_measured(0.12, 0.76, Pace::Realtime, it),
+            Some(0.76)
+        );
+        // A measured delay longer than the budget (a real USB frame) is kept.
+        assert_eq!(upper_end_over_measured(1.0, 0.76, Pace::Realtime, it), None);
+        // Lockstep: the delay is the mock's own, exactly.
+        assert_eq!(upper_end_over_measured(0.12, 0.76, Pace::Free, it), None);
+        // The delay-aware ESO chatters over-compensated: the measured delay, always.
+        for law in [LawKind::PidEso, LawKind::AibcEso, LawKind::PidsmcEso] {
+            assert_eq!(
+                upper_end_over_measured(0.12, 0.76, Pace::Realtime, law),
+                None
+            );
+        }
+    }
 }
