@@ -20,7 +20,7 @@ Every run on a fresh mock. Needs the binaries built (`cargo build --workspace --
 `--release` and `--target-dir`); not part of CI (several minutes, wall-clock runs).
 
     scripts/commissioning-figures.py [--bin target/debug] [--out DIR] [--quick]
-        [--profiles m663,...] [--modes lockstep,realtime] [--skip-800] [--repeat N] [--usb-frame]
+        [--profiles m663,...] [--modes lockstep,realtime] [--skip-800 | --only-800] [--repeat N] [--usb-frame]
 
 `--repeat N` runs every realtime track N times on fresh mocks and reports the medians (with
 each run's e_rms beside them): one realtime run says as much about the host as about the loop.
@@ -177,6 +177,7 @@ def main():
     ap.add_argument("--profiles", default=",".join(PROFILES))
     ap.add_argument("--modes", default="lockstep,realtime")
     ap.add_argument("--skip-800", action="store_true", help="leave out the 800 Hz case")
+    ap.add_argument("--only-800", action="store_true", help="the 800 Hz case alone")
     ap.add_argument("--repeat", type=int, default=1,
                     help="run each realtime track N times and report the median (lockstep is deterministic: once)")
     ap.add_argument("--usb-frame", action="store_true",
@@ -187,7 +188,7 @@ def main():
     out = pathlib.Path(a.out or tempfile.mkdtemp(prefix="commissioning-"))
     out.mkdir(parents=True, exist_ok=True)
     a.work = out
-    profiles = ["m663"] if a.quick else a.profiles.split(",")
+    profiles = [] if a.only_800 else ["m663"] if a.quick else a.profiles.split(",")
     modes = ["lockstep"] if a.quick else a.modes.split(",")
     figures = {"profiles": [], "rs232_800hz": []}
 

@@ -6,7 +6,8 @@
 //! fixes) and has its bandwidth scaled by one factor s:
 //!
 //! ```text
-//! s = min(1, 0.75 / (0.34 + 0.60·Ts/ms + 0.24·√d))      Ts the period, d the delay in samples
+//! s = min(1, M / (0.34 + 0.60·Ts/ms + 0.24·√d))      Ts the period, d the delay in samples
+//! M = 0.90 for ITSMAIBC, 0.75 for the three ESO laws
 //! ```
 //!
 //! - **ITSMAIBC**: ξ1, ξ2, λ1, λ2 and k2 × s (k1, α, γ, κ as Table 1): every rate of the
@@ -30,10 +31,22 @@
 //! The onset is the same within ±10 % on the stronger, heavy-tool, incline and milder profiles
 //! (the law cancels the model, so the loop hardly depends on the plant when the model is right).
 //! The three ESO laws, with their observer scaled alike, chatter at about the same s (the
-//! forward-Euler observer at ω·Ts ≈ 1.1). 0.75 of the onset leaves a gain margin of 1.33 in
-//! bandwidth: well damped, at the price of the error of a slower loop (at 800 Hz with one
-//! sample, ITSMAIBC at s = 0.56: 4–5 µm on a 1 Hz, 2 mm sine, where Table 1's gains chatter
-//! between the rails). The grid of `tests/control_auto_gains.rs` shows it.
+//! forward-Euler observer at ω·Ts ≈ 1.1).
+//!
+//! # The margins
+//! The ESO laws use 0.75 of the onset (a gain margin of 1.33): at 0.94, PID + ESO at 500 Hz
+//! without delay chatters (72 % of the run at the rails, 13.6 V per sample).
+//!
+//! ITSMAIBC uses 0.90. What a margin buys it is robustness to a delay longer than compensated,
+//! and ITSMAIBC's predictor does not need it there: it holds over-compensated (m663, 1 kHz, one
+//! sample compensated: 2.18 µm on a 1 Hz sine with a real 0.1 samples, 2.26 with the real 1)
+//! and fails under-compensated (a real 1.5: 8.6 µm; at 0.94 heavy-tool saturates half of the
+//! run), so the bridge compensates the upper end of the delay for it in realtime (the link
+//! budget's, even over a shorter delay a plant file measured) and spends the margin on
+//! bandwidth. At 0.75 plant + auto lost to (47)'s `stable` set at 1 kHz (0.94 against 0.66 µm,
+//! 1 Hz, 2 mm); at 0.90 it is 0.61 µm. 0.94 (Table 1 exactly at 1 kHz) rings a 10 Hz triangle at
+//! 500 Hz with 2 samples at 1.75 V per sample. The grid of `tests/control_auto_gains.rs` shows
+//! all of it.
 //!
 //! The cap at 1: the paper's gains are the most this design asks for (above ≈ 1.3 kHz).
 

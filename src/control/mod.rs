@@ -325,7 +325,8 @@ impl LawKind {
     /// compensating 0.38, while compensating 0.1 of a real 0.76 holds; a quarter of the estimate
     /// (0.19 samples) holds all three at both ends, on (47) and on the mock's m663 (offline grid,
     /// 1 kHz, `tests/control_closed_loop.rs`; lockstep m663 5 Hz: 0.09–0.22 V per sample). A
-    /// measured delay is compensated whole by every law.
+    /// measured delay is compensated whole by every law (ITSMAIBC in realtime: at least the
+    /// estimate, see `runtime::setup`).
     pub fn share_of_estimated_delay(self) -> f64 {
         match self {
             LawKind::Itsmaibc => 1.0,
