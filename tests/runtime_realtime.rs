@@ -5,6 +5,8 @@
 
 mod runtime_support;
 
+use std::path::Path;
+
 use runtime_support::{BridgeArgs, Folder, MockProcess, assert_settled, texts};
 
 /// The two wall-clock runs of this file one at a time under plain `cargo test` too, whose
@@ -13,6 +15,38 @@ static WALL_CLOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 fn wall_clock() -> std::sync::MutexGuard<'static, ()> {
     WALL_CLOCK.lock().unwrap_or_else(|p| p.into_inner())
+}
+
+/// The realtime track of these tests: `pum-mock --mode realtime`, `track --pace realtime` of a
+/// 1 Hz, 1 mm sine for `duration_s` into `out`, `more` for the rest of the arguments. A slow
+/// wave: a shared host that stalls the loop and the mock for milliseconds can make a faster one
+/// chatter or leave its window (a correct stop, but these tests are about other things);
+/// ITSMAIBC survived that in the fault matrix where PID + ESO did not. The realtime rule on
+/// missed samples (5 in a row) as a user gets it: with 1000 a CI run drove 90 ms on held
+/// samples into the limit switch when the suite's load delayed the encoder's frames (the tests
+/// now run alone, see .config/nextest.toml). Completed: exit 0, or 3 when the verdict flags the
+/// control (on a loaded machine more than 1 % of the cycles may run on a held sample).
+fn realtime_track(
+    out: &Path,
+    duration_s: u32,
+    more: impl FnOnce(BridgeArgs) -> BridgeArgs,
+    env: &[(&str, &str)],
+) {
+    let _alone = wall_clock();
+    let mock = MockProcess::start(&["--mode", "realtime", "--rt-priority", "70"]);
+    let args = BridgeArgs::new("track", &mock)
+        .opt("--pace", "realtime")
+        .opt("--duration", duration_s)
+        .opt("--wave", "sine")
+        .opt("--freq", 1)
+        .opt("--amp", 1)
+        .out(out);
+    let output = more(args).run_with_env(env);
+    assert!(
+        matches!(output.status.code(), Some(0 | 3)),
+        "{}",
+        texts(&output)
+    );
 }
 
 /// A column of trace.csv by name (the stamps TraceColumns does not read).
@@ -33,22 +67,13 @@ fn a_stalled_cycle_slips_the_deadlines_instead_of_racing_to_catch_up() {
     // sweeping 30 ms of the wave in 5 ms); slipped, cycle N is due when it woke and N + j a
     // j periods later. Only lower bounds of time are asserted: a slow machine cannot break them.
     const N: usize = 1500;
-    let _alone = wall_clock();
-    let mock = MockProcess::start(&["--mode", "realtime", "--rt-priority", "70"]);
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("run");
-    let output = BridgeArgs::new("track", &mock)
-        .opt("--pace", "realtime")
-        .opt("--duration", 2)
-        .opt("--wave", "sine")
-        .opt("--freq", 1)
-        .opt("--amp", 1)
-        .out(&out)
-        .run_with_env(&[("PUM_BRIDGE_INJECT", &format!("stall:{N}"))]);
-    assert!(
-        matches!(output.status.code(), Some(0 | 3)),
-        "{}",
-        texts(&output)
+    realtime_track(
+        &out,
+        2,
+        |a| a,
+        &[("PUM_BRIDGE_INJECT", &format!("stall:{N}"))],
     );
     let folder = Folder::read(&out, &[]);
     let t = &folder.run()["timing"];
@@ -75,32 +100,9 @@ fn a_stalled_cycle_slips_the_deadlines_instead_of_racing_to_catch_up() {
 
 #[test]
 fn a_realtime_run_reports_jitter_latency_and_the_naive_baseline() {
-    let _alone = wall_clock();
-    let mock = MockProcess::start(&["--mode", "realtime", "--rt-priority", "70"]);
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("run");
-    let output = BridgeArgs::new("track", &mock)
-        .opt("--pace", "realtime")
-        .opt("--duration", 3)
-        // A slow wave: a shared host that stalls the loop and the mock for milliseconds can make
-        // a faster one chatter or leave its window (a correct stop, but this test is about the
-        // figures). ITSMAIBC survived that in the fault matrix where PID + ESO did not.
-        .opt("--wave", "sine")
-        .opt("--freq", 1)
-        .opt("--amp", 1)
-        .opt("--naive-baseline-s", 0.5)
-        // The realtime rule on missed samples (5 in a row) as a user gets it: with 1000 a CI
-        // run drove 90 ms on held samples into the limit switch when the suite's load delayed
-        // the encoder's frames (the test now runs alone, see .config/nextest.toml).
-        .out(&out)
-        .run();
-    // Completed: exit 0, or 3 when the verdict flags the control (on a loaded machine more than
-    // 1 % of the cycles may run on a held sample); the figures are what this test is about.
-    assert!(
-        matches!(output.status.code(), Some(0 | 3)),
-        "{}",
-        texts(&output)
-    );
+    realtime_track(&out, 3, |a| a.opt("--naive-baseline-s", 0.5), &[]);
     let folder = Folder::read(&out, &["tracking", "error", "drive"]);
     assert_eq!(folder.run()["completed"], true);
     // 3 s of experiment at 1 kHz, then the end: 250 ms to the peak of the 1 Hz sine, 500 ms
@@ -174,4 +176,51 @@ fn a_realtime_run_reports_jitter_latency_and_the_naive_baseline() {
             .count()
             > 2900
     );
+}
+
+/// A plant file's delay is what the host did while identify ran. In realtime ITSMAIBC, whose
+/// predictor holds over-compensated and not under-compensated, compensates the link budget's
+/// upper end when that is the longer; an ESO law the measured delay (it chatters
+/// over-compensated). The pre-flight simulates the measured delay with that compensation.
+#[test]
+fn itsmaibc_compensates_the_budget_over_a_shorter_measured_delay() {
+    let tmp = tempfile::tempdir().unwrap();
+    let plant = tmp.path().join("plant.toml");
+    // The mock's m663, its linear part as identify finds it, and a delay as a pty makes it.
+    std::fs::write(
+        &plant,
+        "[nominal]\ndamping_per_s = 248.4\nstiffness_per_s2 = 149.3\n\
+         force_constant_mm_s2_per_v = 4295.7\n\n[delay]\nsamples = 0.12\nrate_hz = 1000.0\n",
+    )
+    .unwrap();
+    for (law, applied) in [("itsmaibc", 0.7587), ("aibc_eso", 0.12)] {
+        let out = tmp.path().join(law);
+        realtime_track(
+            &out,
+            1,
+            |a| {
+                a.opt("--controller", law)
+                    .opt("--plant", plant.display())
+                    .opt("--gains", "auto")
+            },
+            &[],
+        );
+        let folder = Folder::read(&out, &[]);
+        let run = folder.run();
+        let c = &run["compensation"];
+        assert!(
+            (c["applied_samples"].as_f64().unwrap() - applied).abs() < 1e-3,
+            "{law}: {c}"
+        );
+        let note = c["note"].as_str().unwrap();
+        assert_eq!(
+            note.contains("upper end"),
+            law == "itsmaibc",
+            "{law}: {note}"
+        );
+        let p = &run["preflight"];
+        assert_eq!(p["expected_delay"]["source"], "plant_file", "{p}");
+        assert_eq!(p["expected_delay"]["samples"], 0.12, "{p}");
+        assert_eq!(p["verdict"], "pass", "{p}");
+    }
 }
