@@ -33,6 +33,11 @@ pub struct IdentifyArgs {
     /// Amplitude of the square wave (V); its pulses range from 0.5 to 1.4 times it.
     #[arg(long, default_value_t = 3.0, value_name = "V")]
     pub square_v: f64,
+    /// Periods of each frequency of the estimation's square wave (40, 20, 10, 5 Hz: 0.375 s per
+    /// period of all four). The estimation should last several thermal time constants of the
+    /// motor, so the fit sees its heat settle.
+    #[arg(long, default_value_t = crate::identify::DEFAULT_SQUARE_PERIODS, value_name = "N")]
+    pub square_periods: u32,
     /// Peak voltages of the slow sweeps (V), comma-separated.
     #[arg(
         long,
@@ -60,6 +65,7 @@ pub fn run(args: IdentifyArgs) -> CliResult {
     let plan = IdentifyPlan {
         window_mm: args.window_mm,
         square_v: args.square_v,
+        square_periods: args.square_periods,
         sweep_amplitudes_v: args.sweep_v.clone(),
         ..IdentifyPlan::new(args.chain.rate)
     };

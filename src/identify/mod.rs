@@ -29,7 +29,7 @@ pub mod signals;
 pub use error::IdentifyError;
 pub use friction_fit::{Breakaway, Sweep};
 pub use linear_fit::LinearFit;
-pub use plan::{Drive, IdentifyPlan, OpenLoopDrive, Phase};
+pub use plan::{DEFAULT_SQUARE_PERIODS, Drive, IdentifyPlan, OpenLoopDrive, Phase};
 
 use std::ops::Range;
 

@@ -146,12 +146,20 @@ const SQUARE_LEVELS: [f64; 5] = [1.0, 0.5, 1.4, 0.75, 1.2];
 const VALIDATION_LEVELS: (f64, f64) = (0.5, 1.3);
 /// The settle at the start (s).
 const SETTLE_S: f64 = 0.2;
+/// Periods of each square-wave frequency: 16 make 6 s of estimation, four thermal time
+/// constants of the mock's motor (1.5 s), so the fit sees the heat rise from cold *and settle*,
+/// which is what pins the time constant down. With 8 (3 s, the rise alone) realtime fits put it
+/// anywhere from 0.8 to 13.6 s, and the wrong heat bias made the validation simulation drift:
+/// in a paired realtime comparison (m663, milder, heavy-tool, interleaved on fresh mocks) 8
+/// periods gave τ 1.28–13.6 s and validation fits down to 80.7 % (2 of 8 below 90 %), 16 gave
+/// τ 1.24–2.00 s and 91.1 % at the least (7 of 7 at 90 % or more). A motor that heats more
+/// slowly wants more (`identify --square-periods`).
+pub const DEFAULT_SQUARE_PERIODS: u32 = 16;
 
 impl IdentifyPlan {
     /// The default experiment at `rate_hz`: ±1.5 mm soft window, 3 V square wave at 40, 20, 10,
-    /// 5 Hz (8 periods each: 3 s, long enough for the motor's heat to rise from cold, which is
-    /// what lets the fit tell the heat from the friction), 2 s validation, sweeps to 1, 2 and
-    /// 3 V in 1 s.
+    /// 5 Hz ([`DEFAULT_SQUARE_PERIODS`] periods each), 2 s validation, sweeps to 1, 2 and 3 V
+    /// in 1 s.
     ///
     /// Why 3 V: well above the breakaway of every profile of the mock (≤ 2.1 V with hysteresis)
     /// so that friction is a fraction of the drive, and below the stuck-encoder rule's 3.5 V
@@ -162,7 +170,7 @@ impl IdentifyPlan {
             window_mm: 1.5,
             square_v: 3.0,
             square_frequencies_hz: vec![40.0, 20.0, 10.0, 5.0],
-            square_periods: 8,
+            square_periods: DEFAULT_SQUARE_PERIODS,
             validation_s: 2.0,
             validation_seed: 0x5eed_1de7,
             sweep_amplitudes_v: vec![1.0, 2.0, 3.0],
