@@ -436,8 +436,8 @@ fn compensation(
         }
         // A measured delay is what the host did while identify ran; a host slower on the day
         // under-compensates it. A law that tolerates over-compensation (ITSMAIBC's predictor:
-        // m663 at auto gains, 1 kHz, one sample compensated, 2.03 µm with a real 0.5 and 2.09 µm
-        // with the real 1; heavy-tool with a real 1.5 saturates 51 % at 18 V per sample)
+        // m663 at auto gains, 1 kHz, one sample compensated, 2.18 µm on a 1 Hz sine with a real
+        // 0.1 and 2.26 µm with the real 1, 8.62 µm with a real 1.5; tests/control_auto_gains.rs)
         // compensates the link budget's upper end in realtime when that is the longer.
         (Compensation::Auto, pace) if expected.source == DelaySource::PlantFile => {
             let budget_samples =
